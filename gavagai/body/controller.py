@@ -1,0 +1,139 @@
+"""Operational-space control of the hand from velocity commands.
+
+A velocity command ``v`` given at the policy rate and held for one period
+becomes a reference ``x_ref(t) = x_k + v (t - t_k)``. The reference starts where
+the previous one ended (not where the hand is), so tracking errors never
+accumulate into drift. At every physics step the controller computes
+
+    F   = Lambda (a_ref + Kp (x_ref - x) + Kd (v_ref - J qd) - Jdot qd)
+    tau = J^T F + N^T M (Kn (q0 - q) - Dn qd) + qfrc_bias - qfrc_passive
+
+with the task-space inertia ``Lambda = (J M^-1 J^T)^-1`` and the mass-weighted
+null space ``N = I - M^-1 J^T Lambda J``. Measured in the reference notes:
+dropping the acceleration feed-forward doubles the error and dropping the
+passive-force compensation multiplies it by 13.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+
+class OperationalSpaceController:
+    """Hand position/velocity tracking for the planar arm (first ``n_arm`` dofs).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    site : str
+        End-effector site.
+    rest : array (n_arm,)
+        Null-space posture target (rad); a curled posture keeps joints off their limits.
+    kp : float
+        Task-space stiffness (1/s^2). ``kd`` defaults to critical damping ``2 sqrt(kp)``.
+    kn, dn : float
+        Null-space stiffness and damping (joint space, 1/s^2 and 1/s).
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        site: str = "hand",
+        rest: np.ndarray | None = None,
+        *,
+        kp: float = 1600.0,
+        kd: float | None = None,
+        kn: float = 100.0,
+        dn: float = 20.0,
+        n_arm: int = 3,
+    ) -> None:
+        self.model = model
+        self.site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+        if self.site_id < 0:
+            raise ValueError(f"model has no site {site!r}")
+        self.n = n_arm
+        self.rest = np.zeros(n_arm) if rest is None else np.asarray(rest, float)
+        self.kp = float(kp)
+        self.kd = 2.0 * np.sqrt(self.kp) if kd is None else float(kd)
+        self.kn, self.dn = float(kn), float(dn)
+        nv = model.nv
+        self._jacp = np.zeros((3, nv))
+        self._jdot = np.zeros((3, nv))
+        self._M = np.zeros((nv, nv))
+        self._body = model.site_bodyid[self.site_id]
+        # Reference state (metres): position at the start of the period, velocity,
+        # and the acceleration impulse still to apply on the next physics step.
+        self.x_k = np.zeros(2)
+        self.v = np.zeros(2)
+        self.t_k = 0.0
+        self._a_impulse = np.zeros(2)
+        self._v_before = self.v
+        self.last_velocity = np.zeros(2)
+
+    # -- reference ---------------------------------------------------------
+    def reset(self, data: mujoco.MjData) -> None:
+        """Hold the hand where it is, at rest."""
+        self.x_k = data.site_xpos[self.site_id, :2].copy()
+        self.v = np.zeros(2)
+        self.t_k = data.time
+        self._a_impulse = np.zeros(2)
+        self._v_before = self.v
+
+    def command(self, data: mujoco.MjData, velocity: np.ndarray) -> None:
+        """Start a new period with hand velocity ``velocity`` (m/s) from now."""
+        velocity = np.asarray(velocity, float)
+        self.x_k = self.x_k + self.v * (data.time - self.t_k)
+        self.t_k = data.time
+        # The velocity change is a step: feed it forward as one physics step of
+        # acceleration, so the reference stays exactly piecewise linear.
+        self._a_impulse = (velocity - self.v) / self.model.opt.timestep
+        self._v_before = self.v
+        self.v = velocity.copy()
+
+    def reference(self, time: float) -> tuple[np.ndarray, np.ndarray]:
+        """Reference hand position and velocity (m, m/s) at ``time``."""
+        return self.x_k + self.v * (time - self.t_k), self.v
+
+    # -- control law -------------------------------------------------------
+    def torque(self, data: mujoco.MjData) -> np.ndarray:
+        """Joint torques for the current (mj_step1-fresh) state."""
+        m, n = self.model, self.n
+        x_ref, v_ref = self.reference(data.time)
+        a_ref = self._a_impulse
+        if a_ref.any():
+            # MuJoCo integrates velocity before position, so one step of the
+            # impulse lands exactly on the new line; until it has, the velocity
+            # to damp towards is the old one.
+            v_ref = self._v_before
+            self._a_impulse = np.zeros(2)
+
+        mujoco.mj_jacSite(m, data, self._jacp, None, self.site_id)
+        mujoco.mj_jacDot(m, data, self._jdot, None, data.site_xpos[self.site_id], self._body)
+        mujoco.mj_fullM(m, data, self._M)
+        J = self._jacp[:2, :n]
+        Jdot = self._jdot[:2, :n]
+        M = self._M[:n, :n]
+        q = data.qpos[:n]
+        qd = data.qvel[:n]
+
+        x = data.site_xpos[self.site_id, :2]
+        v = J @ qd
+        self.last_velocity = v
+        Minv = np.linalg.inv(M)
+        JMinv = J @ Minv
+        Lambda = _inv_sym2(JMinv @ J.T)
+        F = Lambda @ (a_ref + self.kp * (x_ref - x) + self.kd * (v_ref - v) - Jdot @ qd)
+        u = self.kn * (self.rest - q) - self.dn * qd
+        Mu = M @ u
+        tau_null = Mu - J.T @ (Lambda @ (J @ u))
+        return J.T @ F + tau_null + data.qfrc_bias[:n] - data.qfrc_passive[:n]
+
+
+def _inv_sym2(A: np.ndarray, eps: float = 1e-10) -> np.ndarray:
+    """Inverse of a symmetric 2x2 matrix; damped near singular postures."""
+    a, b, d = A[0, 0], A[0, 1], A[1, 1]
+    det = a * d - b * b
+    if det < eps * max(a * d, 1e-30):
+        return np.linalg.pinv(A, rcond=1e-6)
+    return np.array([[d, -b], [-b, a]]) / det

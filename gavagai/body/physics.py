@@ -1,0 +1,146 @@
+"""dm_control Physics for the planar arm, with accessors in paper units.
+
+Every physics step runs the operational-space controller between ``mj_step1``
+and ``mj_step2``: plain ``mj_step`` would compute torques from kinematics one
+step stale, a constant ``v dt`` error measured in the reference notes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+
+from gavagai.body import kinematics, units
+from gavagai.body.controller import OperationalSpaceController
+from gavagai.errors import OutOfReach
+
+MODEL_PATH = Path(__file__).resolve().parents[2] / "models" / "planar_arm.xml"
+
+#: Null-space posture (rad): curled, elbow to the right. From it, nearest-to-rest
+#: inverse kinematics reaches the whole workspace plus margin with every joint at
+#: least 15 degrees from its limits and within about 80 degrees of this posture
+#: (tests/test_body.py checks the grid).
+REST_POSTURE = np.deg2rad([45.0, 75.0, 60.0])
+
+
+class Physics(dm_mujoco.Physics):
+    """The arm, hand and puck. Positions and velocities are in paper units."""
+
+    controller: OperationalSpaceController
+    #: When a list, every physics step appends (time, x, y, x_ref, y_ref, vx, vy,
+    #: vx_ref, vy_ref) in metres: the raw material of the tracking report.
+    tracking_log: list | None = None
+    #: When a list, every physics step appends a copy of qpos (for rendering).
+    qpos_log: list | None = None
+
+    @classmethod
+    def load(cls, **controller_kwargs) -> Physics:
+        physics = cls.from_xml_path(str(MODEL_PATH))
+        physics.controller = OperationalSpaceController(
+            physics.model.ptr, "hand", REST_POSTURE, **controller_kwargs
+        )
+        physics._site = physics.model.ptr.site("hand").id
+        physics._puck_site = physics.model.ptr.site("puck").id
+        physics._hand_geom = physics.model.ptr.geom("hand").id
+        physics._puck_qadr = physics.model.ptr.joint("puck_x").qposadr[0]
+        m = physics.model.ptr
+        physics.geometry = kinematics.ArmGeometry(
+            base=m.body("base").pos[:2].copy(),
+            lengths=np.array(
+                [m.body("link2").pos[0], m.body("link3").pos[0], m.body("hand").pos[0]]
+            ),
+            lower=m.jnt_range[:3, 0].copy(),
+            upper=m.jnt_range[:3, 1].copy(),
+        )
+        return physics
+
+    # -- accessors (paper units) ------------------------------------------
+    def hand_position(self) -> np.ndarray:
+        return units.to_paper(self.data.ptr.site_xpos[self._site, :2])
+
+    def hand_velocity(self) -> np.ndarray:
+        d = self.data.ptr
+        jac = np.zeros((3, self.model.ptr.nv))
+        mujoco.mj_jacSite(self.model.ptr, d, jac, None, self._site)
+        return units.to_paper(jac[:2] @ d.qvel)
+
+    def object_position(self) -> np.ndarray:
+        return units.to_paper(self.data.ptr.site_xpos[self._puck_site, :2])
+
+    def object_pose(self) -> tuple[float, float]:
+        """Puck height (m) and tilt (deg) from the table normal."""
+        d = self.data.ptr
+        z_axis = d.site_xmat[self._puck_site].reshape(3, 3)[:, 2]
+        tilt = np.degrees(np.arccos(np.clip(z_axis[2], -1.0, 1.0)))
+        return float(d.site_xpos[self._puck_site, 2]), float(tilt)
+
+    def joint_angles(self) -> np.ndarray:
+        return self.data.ptr.qpos[:3].copy()
+
+    # -- state -----------------------------------------------------------
+    def set_object_contact(self, enabled: bool) -> None:
+        """Lower the hand to puck height (contact) or let it hover over the puck.
+
+        The paper's object is a point that the hand may cross (task d's square has
+        a corner on it); only a pushing hand should move it. Contact is a property
+        of a run, not of the model, so one physics serves both.
+        """
+        bit = 2 if enabled else 0
+        self.model.ptr.geom_contype[self._hand_geom] = bit
+        self.model.ptr.geom_conaffinity[self._hand_geom] = bit
+
+    def object_contact(self) -> bool:
+        return bool(self.model.ptr.geom_contype[self._hand_geom])
+
+    def place(self, hand: np.ndarray, obj: np.ndarray) -> None:
+        """Put the arm at rest with the hand at ``hand`` and the puck at ``obj`` (paper units).
+
+        Raises
+        ------
+        OutOfReach
+            If no posture reaches ``hand`` with every joint clear of its limits.
+        """
+        hand = np.asarray(hand, float)
+        q = kinematics.inverse(self.geometry, units.to_metres(hand), REST_POSTURE)
+        if q is None:
+            raise OutOfReach(
+                f"hand position ({hand[0]:.3f}, {hand[1]:.3f}) is out of the arm's reach"
+            )
+        d = self.data.ptr
+        d.qpos[:] = 0.0
+        d.qvel[:] = 0.0
+        d.qpos[:3] = q
+        puck = units.to_metres(obj) - self.model.ptr.body("puck").pos[:2]
+        d.qpos[self._puck_qadr : self._puck_qadr + 2] = puck
+        d.ctrl[:] = 0.0
+        mujoco.mj_forward(self.model.ptr, d)
+        self.controller.reset(d)
+
+    def reachable(self, hand: np.ndarray) -> bool:
+        q = kinematics.inverse(self.geometry, units.to_metres(hand), REST_POSTURE)
+        return q is not None
+
+    def command_velocity(self, velocity: np.ndarray) -> None:
+        """Hand velocity (paper units / s) for the coming control period."""
+        self.controller.command(self.data.ptr, units.to_metres(velocity))
+
+    def step(self, nstep: int = 1) -> None:
+        m, d, ctrl = self.model.ptr, self.data.ptr, self.controller
+        track, qlog = self.tracking_log, self.qpos_log
+        with self.check_invalid_state():
+            for _ in range(nstep):
+                # Invariant: d holds mj_step1 results for the current state.
+                d.ctrl[:3] = ctrl.torque(d)
+                if track is not None:
+                    x_ref, v_ref = ctrl.reference(d.time)
+                    x = d.site_xpos[self._site]
+                    track.append(
+                        (d.time, x[0], x[1], x_ref[0], x_ref[1], *ctrl.last_velocity, *v_ref)
+                    )
+                if qlog is not None:
+                    qlog.append(d.qpos.copy())
+                mujoco.mj_step2(m, d)
+                mujoco.mj_step1(m, d)

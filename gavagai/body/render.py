@@ -1,0 +1,208 @@
+"""Off-screen rendering of body runs to browser-playable H.264 video.
+
+``MUJOCO_GL`` defaults to ``egl`` (set in :mod:`gavagai` before mujoco is
+imported). Frames are rendered from the recorded joint trajectory after the
+run, so rendering never slows or perturbs the simulation. The hand's path is
+drawn into the 3-D scene as a polyline (line geoms: capsules cost the software
+rasteriser half the frame rate); other paths (the demonstration,
+a nominal figure) can be drawn beside it as ghosts.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import mujoco
+import numpy as np
+
+from gavagai.body import units
+from gavagai.body.physics import MODEL_PATH
+from gavagai.body.run import BodyRun
+from gavagai.errors import RenderingUnavailable
+
+TRAIL_RGBA = np.array([0.95, 0.35, 0.05, 0.9], dtype=np.float32)
+GHOST_RGBA = np.array([0.15, 0.45, 0.85, 0.45], dtype=np.float32)
+_TRAIL_Z = 0.0015  # just above the table, below the puck and the arm
+
+
+@dataclass(frozen=True)
+class VideoSettings:
+    width: int = 480
+    height: int = 480
+    fps: int = 25
+
+
+def _make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    try:
+        return mujoco.Renderer(model, height, width, max_geom=4000)
+    except Exception as exc:  # mujoco raises several types depending on the backend
+        backend = os.environ.get("MUJOCO_GL", "<unset>")
+        raise RenderingUnavailable(
+            f"off-screen rendering with MUJOCO_GL={backend} failed ({exc}). Alternatives: "
+            "MUJOCO_GL=egl (needs libEGL and Mesa or a GPU driver), MUJOCO_GL=osmesa "
+            "(needs libosmesa6), MUJOCO_GL=glfw under a display (e.g. xvfb-run), or run "
+            "without video (--no-video)."
+        ) from exc
+
+
+def _add_polyline(
+    scene: mujoco.MjvScene, pts_m: np.ndarray, rgba: np.ndarray, width_px: float
+) -> None:
+    for a, b in itertools.pairwise(pts_m):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        if np.allclose(a, b):
+            continue
+        g = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(
+            g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.zeros(9), rgba
+        )
+        mujoco.mjv_connector(
+            g,
+            mujoco.mjtGeom.mjGEOM_LINE,
+            width_px,
+            np.array([a[0], a[1], _TRAIL_Z]),
+            np.array([b[0], b[1], _TRAIL_Z]),
+        )
+        scene.ngeom += 1
+
+
+def _decimate_index(p: np.ndarray, min_step_m: float) -> np.ndarray:
+    """Indices of points at least ``min_step_m`` apart: bounds the geoms a trail costs."""
+    if len(p) == 0:
+        return np.zeros(0, int)
+    keep = [0]
+    last = p[0]
+    for i in range(1, len(p)):
+        if np.hypot(*(p[i] - last)) >= min_step_m:
+            keep.append(i)
+            last = p[i]
+    if keep[-1] != len(p) - 1:
+        keep.append(len(p) - 1)
+    return np.asarray(keep)
+
+
+def _decimate(p: np.ndarray, min_step_m: float) -> np.ndarray:
+    return p[_decimate_index(p, min_step_m)]
+
+
+def frame_times(duration: float, fps: int) -> np.ndarray:
+    """Frame ``i`` shows time ``i / fps``; a run of ``duration`` s has ``round(duration*fps)``."""
+    return np.arange(round(duration * fps)) / fps
+
+
+def render_frames(
+    run: BodyRun,
+    settings: VideoSettings = VideoSettings(),
+    *,
+    ghosts: Sequence[np.ndarray] = (),
+    title: str | None = None,
+) -> np.ndarray:
+    """RGB frames (n, h, w, 3) of ``run``; ``ghosts`` are paths (paper units) drawn faint."""
+    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, settings.width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, settings.height)
+    data = mujoco.MjData(model)
+    renderer = _make_renderer(model, settings.height, settings.width)
+    step = 0.004  # metres between trail points: smooth at 480 px, few geoms
+    ghosts_m = [_decimate(units.to_metres(g), step) for g in ghosts]
+    hand_m = units.to_metres(run.hand_fine)
+    trail_idx = _decimate_index(hand_m, step)
+    line_px = max(1.5, settings.height / 200)  # line geoms are sized in pixels
+    frames = []
+    try:
+        for t in frame_times(run.duration, settings.fps):
+            i = min(int(np.searchsorted(run.physics_time, t)), len(run.physics_time) - 1)
+            data.qpos[:] = run.qpos[i]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_camlight(model, data)  # cameras and lights follow the bodies
+            renderer.update_scene(data, camera="top")
+            for g in ghosts_m:
+                _add_polyline(renderer.scene, g, GHOST_RGBA, line_px)
+            upto = trail_idx[: np.searchsorted(trail_idx, i, side="right")]
+            trail = np.concatenate([hand_m[upto], hand_m[i : i + 1]])
+            _add_polyline(renderer.scene, trail, TRAIL_RGBA, 1.5 * line_px)
+            img = renderer.render()
+            if title:
+                _caption(img, f"{title}   t={t:4.1f}s")
+            frames.append(img)
+    finally:
+        renderer.close()
+    return np.asarray(frames)
+
+
+def _caption(img: np.ndarray, text: str) -> None:
+    scale = img.shape[0] / 800
+    cv2.putText(
+        img,
+        text,
+        (8, int(24 * scale * 1.6)),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        scale,
+        (20, 20, 20),
+        max(1, int(2 * scale)),
+        cv2.LINE_AA,
+    )
+
+
+def write_video(frames: np.ndarray, path: str | Path, fps: int) -> Path:
+    """Encode RGB frames to H.264 yuv420p MP4 (plays in browsers), atomically."""
+    import imageio_ffmpeg
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    h, w = frames.shape[1:3]
+    fd, tmp = tempfile.mkstemp(suffix=".mp4", dir=path.parent, prefix=f".{path.stem}.")
+    os.close(fd)
+    try:
+        writer = imageio_ffmpeg.write_frames(
+            tmp,
+            (w, h),
+            fps=fps,
+            codec="libx264",
+            pix_fmt_out="yuv420p",
+            macro_block_size=1,
+            output_params=["-crf", "23", "-movflags", "+faststart"],
+        )
+        writer.send(None)
+        for f in frames:
+            writer.send(np.ascontiguousarray(f))
+        writer.close()
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def render_video(
+    run: BodyRun,
+    path: str | Path,
+    settings: VideoSettings = VideoSettings(),
+    *,
+    ghosts: Sequence[np.ndarray] = (),
+    title: str | None = None,
+) -> Path:
+    """Render ``run`` and write it to ``path`` (H.264 MP4)."""
+    frames = render_frames(run, settings, ghosts=ghosts, title=title)
+    return write_video(frames, path, settings.fps)
+
+
+def read_video(path: str | Path) -> tuple[np.ndarray, float]:
+    """Decode a video back to RGB frames and its frame rate (for checks)."""
+    cap = cv2.VideoCapture(str(path))
+    fps = cap.get(cv2.CAP_PROP_FPS)
+    frames = []
+    while True:
+        ok, bgr = cap.read()
+        if not ok:
+            break
+        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    cap.release()
+    return np.asarray(frames), fps

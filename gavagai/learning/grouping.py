@@ -1,0 +1,465 @@
+"""Grouping demonstrations into tasks, each with one framing (paper section III.D, VI-B).
+
+Both estimators take the distance tensor ``Delta[f, t, k]`` of
+:func:`gavagai.learning.similarity.similarity_tensor` and return the same learned
+attributes: ``labels_`` (group per demonstration, ``-1`` = not grouped),
+``n_groups_`` and ``framings_`` (one framing index per group).
+
+* :class:`PaperGrouping` is Algorithm 1 of Cederborg & Oudeyer (2013) with the
+  readings of its ambiguous lines that work (see ``docs/grouping.md``).
+* :class:`DefaultGrouping` is the project's default: average-linkage merging in
+  which a group lives in one framing and pairs count as similar only when they
+  are clearly closer than what unrelated demonstrations look like to them; it
+  needs no number of tasks and leaves unmatched demonstrations ungrouped.
+
+Both work internally in a canonical order of the demonstrations (sorted by their
+own distance profiles), so their results do not depend on the order in which the
+demonstrations were given, as the paper claims for its algorithm.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gavagai.errors import InputError
+
+__all__ = ["DefaultGrouping", "PaperGrouping", "tasks_recovered"]
+
+
+def _check_delta(delta: np.ndarray) -> np.ndarray:
+    d = np.asarray(delta, dtype=float)
+    if d.ndim != 3 or d.shape[1] != d.shape[2]:
+        raise InputError(None, "Delta", f"must have shape (F, N, N), got {d.shape}")
+    if d.shape[0] < 1 or d.shape[1] < 2:
+        raise InputError(None, "Delta", "need at least one framing and two demonstrations")
+    if not np.all(np.isfinite(d)) or np.any(d < 0):
+        raise InputError(None, "Delta", "distances must be finite and non-negative")
+    if not np.allclose(d, np.swapaxes(d, 1, 2)):
+        raise InputError(None, "Delta", "must be symmetric in its last two axes")
+    return d
+
+
+def _canonical_order(delta: np.ndarray) -> np.ndarray:
+    """Order of the demonstrations that depends only on their distance profiles.
+
+    A demonstration's key is, framing by framing, the sorted list of its distances
+    to all demonstrations: a permutation of the input permutes the rows without
+    changing any key, so sorting by key gives the same sequence of demonstrations
+    whatever order they came in. Demonstrations with identical keys are
+    interchangeable for both algorithms.
+    """
+    keys = np.sort(delta, axis=2).transpose(1, 0, 2).reshape(delta.shape[1], -1)
+    # np.lexsort sorts by the last key first: feed the columns in reverse.
+    return np.lexsort(keys.T[::-1])
+
+
+def _relabel(groups: list[np.ndarray], n: int) -> np.ndarray:
+    """Labels 0..G-1 numbered by the first member of each group in input order."""
+    labels = np.full(n, -1, dtype=int)
+    for g, members in enumerate(sorted(groups, key=lambda m: int(np.min(m)))):
+        labels[members] = g
+    return labels
+
+
+def _within(delta: np.ndarray, members: np.ndarray) -> np.ndarray:
+    """Mean within-group distance per framing, over ordered pairs i != j."""
+    sub = delta[:, members][:, :, members]
+    n = len(members)
+    return sub.sum(axis=(1, 2)) / (n * (n - 1))
+
+
+def tasks_recovered(labels_true: np.ndarray, labels_pred: np.ndarray) -> int:
+    """Number of true tasks whose demonstrations form exactly one predicted group.
+
+    Parameters
+    ----------
+    labels_true : array of shape (N,)
+        True task of each demonstration.
+    labels_pred : array of shape (N,)
+        Predicted group, ``-1`` for ungrouped (never counts as a group).
+
+    Returns
+    -------
+    int
+        A task counts when some predicted group holds all its demonstrations and
+        nothing else: the all-or-nothing figure the paper reports ("6 of 7 tasks").
+    """
+    y = np.asarray(labels_true)
+    p = np.asarray(labels_pred)
+    if y.shape != p.shape or y.ndim != 1:
+        raise InputError(None, "labels_pred", f"shape {p.shape} differs from {y.shape}")
+    count = 0
+    for task in np.unique(y):
+        members = y == task
+        groups = np.unique(p[members])
+        if len(groups) == 1 and groups[0] != -1 and np.array_equal(p == groups[0], members):
+            count += 1
+    return count
+
+
+class PaperGrouping:
+    """Algorithm 1 of Cederborg & Oudeyer (2013), appendix VI-B, in its working reading.
+
+    Memberships ``m_{m;t}`` (group ``m``, demonstration ``t``; ``N`` candidate groups
+    for ``N`` demonstrations) are pushed up where a demonstration's similarity to
+    the other likely members of a group is above its weighted average and down
+    where it is below, for ``n_steps`` steps.
+
+    Parameters
+    ----------
+    n_steps : int
+        Number of iterations (the paper uses 50).
+    cutoff : float
+        A demonstration belongs to its highest-membership group ``m`` when
+        ``m_{m;t} >= cutoff`` (the paper's 50%). With memberships summing to 1
+        over groups, a cut-off of at least 0.5 can hold for one group only.
+    min_group_size : int
+        Groups with fewer members are dissolved into "ungrouped" (``-1``): a
+        group of one demonstration says nothing about similarity.
+    random_state : int, Generator or None
+        Seeds the 1e-3 noise of the initial memberships.
+    update : {"multiplicative", "printed"}
+        The central update: the working multiplicative reading (default) or the
+        line exactly as printed, kept to show why it cannot be meant (every
+        membership flattens below the cut-off).
+    prefer_few : bool
+        Apply the "preferring hypotheses with few movement types" step (default);
+        ``False`` only to measure what the step does.
+
+    Attributes
+    ----------
+    memberships_ : ndarray of shape (N, N)
+        Final memberships, rows = candidate groups, columns = demonstrations in
+        input order; each column sums to 1.
+    labels_ : ndarray of shape (N,)
+        Group of each demonstration, ``-1`` when no membership reaches ``cutoff``
+        or its group is smaller than ``min_group_size``.
+    n_groups_ : int
+    framings_ : ndarray of shape (n_groups_,)
+        Per group, the framing with the smallest mean within-group distance;
+        exact ties go to the lowest framing index.
+    group_rows_ : ndarray of shape (n_groups_,)
+        Row of ``memberships_`` that each label refers to.
+
+    Notes
+    -----
+    Readings of the printed algorithm (reasons and numbers in ``docs/grouping.md``):
+
+    * ``gamma_{t;k;f} = 1 / Delta_{t;k;f}`` and ``gamma_{t;k} = max_f``;
+      distances are floored at 1e-12 so that identical demonstrations give a
+      large finite similarity.
+    * The update line as printed, ``m <- m_old,k xi + (1 - m_old,k) m``, pulls
+      every membership towards ``xi >= 1/e`` and flattens all of them below the
+      cut-off. It is read multiplicatively,
+      ``m_{m;t} <- m_{m;t} prod_{k != t} (m_old_{m;k} xi_{t;k} + 1 - m_old_{m;k})``,
+      which is what the text says the step does (``xi > 1`` raises, ``xi < 1``
+      lowers; the text's "positive/negative xi" means above/below 1), and makes
+      the order of the ``k`` loop irrelevant. It is evaluated in log space.
+    * ``omega`` and ``xi`` are computed once per step from the old matrix; the
+      sums in ``omega`` leave out ``tau = t`` and ``k = t`` (``gamma_tt`` is
+      infinite).
+    * "Rescale" makes each demonstration's memberships sum to 1 (the paper's
+      note under the algorithm).
+    * The "few movement types" step multiplies by (group total)^(1/4) for all
+      ``m`` and ``t`` (the printed strict bounds ``1 < m < N`` would leave the
+      first and last group out, for no reason).
+    * Start: uniform ``1/N`` plus uniform [0, 1e-3) noise, rescaled; an exact
+      identity or uniform start is a fixed point (0/0 or no symmetry breaking).
+      The noise is laid out in the canonical order of the demonstrations, so a
+      permutation of the input permutes the result.
+    """
+
+    def __init__(
+        self,
+        n_steps: int = 50,
+        cutoff: float = 0.5,
+        min_group_size: int = 2,
+        random_state: int | np.random.Generator | None = None,
+        update: str = "multiplicative",
+        prefer_few: bool = True,
+    ) -> None:
+        self.n_steps = n_steps
+        self.cutoff = cutoff
+        self.min_group_size = min_group_size
+        self.random_state = random_state
+        self.update = update
+        self.prefer_few = prefer_few
+
+    def _step(self, log_m: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """One iteration of Algorithm 1 on log-memberships (groups x demos)."""
+        n = log_m.shape[1]
+        m = np.exp(log_m)
+        off = ~np.eye(n, dtype=bool)
+        chunk = max(1, 2_000_000 // (n * n))
+        # omega_{t;k}: joint membership max_m m_{m;t} m_{m;k}, normalised over k != t.
+        joint = np.zeros((n, n))
+        for start in range(0, n, chunk):
+            blk = m[start : start + chunk]
+            np.maximum(joint, np.max(blk[:, :, None] * blk[:, None, :], axis=0), out=joint)
+        joint[~off] = 0.0
+        omega = joint / joint.sum(axis=1, keepdims=True)
+        omega_bar = np.sum(omega * gamma, axis=1)  # gamma has 0 on the diagonal
+        log_xi = gamma / omega_bar[:, None] - 1.0  # log of the push strength xi_{t;k}
+        if self.update == "multiplicative":
+            # log of prod_{k != t} (m_{m;k} xi_{t;k} + 1 - m_{m;k}), a chunk of groups at a time.
+            log_1m = np.log1p(-np.minimum(m, 1.0 - 1e-16))
+            factor = np.empty_like(log_m)
+            for start in range(0, n, chunk):
+                sl = slice(start, start + chunk)
+                terms = np.logaddexp(log_1m[sl, None, :], log_m[sl, None, :] + log_xi[None, :, :])
+                terms[:, ~off] = 0.0
+                factor[sl] = terms.sum(axis=2)
+            log_m = log_m + factor
+        else:  # the line as printed, k loop in order, M_mod updated in place
+            xi = np.exp(np.minimum(log_xi, 700.0))
+            mod = m.copy()
+            for k in range(n):
+                others = np.arange(n) != k
+                mk = m[:, k : k + 1]
+                mod[:, others] = mk * xi[others, k][None, :] + (1.0 - mk) * mod[:, others]
+            log_m = np.log(np.maximum(mod, 1e-300))
+        log_m = log_m - _logsumexp0(log_m)  # Rescale
+        if self.prefer_few:  # Preferring hypotheses with few movement types.
+            log_m = log_m + 0.25 * _logsumexp1(log_m)
+            log_m = log_m - _logsumexp0(log_m)  # Rescale
+        m = np.exp(log_m) + 1e-4
+        m /= m.sum(axis=0, keepdims=True)  # Rescale
+        return np.log(m)
+
+    def fit(self, Delta: np.ndarray, y: None = None) -> PaperGrouping:
+        """Run Algorithm 1 on the distance tensor ``Delta`` of shape (F, N, N)."""
+        delta = _check_delta(Delta)
+        n = delta.shape[1]
+        if self.cutoff <= 0 or self.cutoff > 1:
+            raise InputError(None, "cutoff", f"must be in (0, 1], got {self.cutoff}")
+        if self.update not in ("multiplicative", "printed"):
+            raise InputError(
+                None, "update", f"must be 'multiplicative' or 'printed': {self.update!r}"
+            )
+        order = _canonical_order(delta)
+        d = delta[:, order][:, :, order]
+        gamma = 1.0 / np.maximum(d.min(axis=0), 1e-12)
+        np.fill_diagonal(gamma, 0.0)
+        rng = np.random.default_rng(self.random_state)
+        m0 = 1.0 / n + rng.uniform(0.0, 1e-3, size=(n, n))
+        log_m = np.log(m0 / m0.sum(axis=0, keepdims=True))
+        for _ in range(self.n_steps):
+            log_m = self._step(log_m, gamma)
+        m_canon = np.exp(log_m)
+        memberships = np.empty_like(m_canon)
+        memberships[:, order] = m_canon
+        self.memberships_ = memberships
+
+        best = np.argmax(memberships, axis=0)
+        ok = memberships[best, np.arange(n)] >= self.cutoff
+        groups, rows = [], []
+        for row in np.unique(best[ok]):
+            members = np.flatnonzero(ok & (best == row))
+            if len(members) >= max(self.min_group_size, 1):
+                groups.append(members)
+                rows.append(row)
+        self.labels_ = _relabel(groups, n)
+        self.n_groups_ = len(groups)
+        first = [int(np.min(g)) for g in groups]
+        sorted_idx = np.argsort(first)
+        self.group_rows_ = np.array([rows[i] for i in sorted_idx], dtype=int)
+        self.framings_ = np.array(
+            [int(np.argmin(_within(delta, groups[i]))) for i in sorted_idx], dtype=int
+        )
+        return self
+
+    def fit_predict(self, Delta: np.ndarray, y: None = None) -> np.ndarray:
+        """Fit and return ``labels_``."""
+        return self.fit(Delta).labels_
+
+
+def _logsumexp0(a: np.ndarray) -> np.ndarray:
+    mx = a.max(axis=0, keepdims=True)
+    return mx + np.log(np.exp(a - mx).sum(axis=0, keepdims=True))
+
+
+def _logsumexp1(a: np.ndarray) -> np.ndarray:
+    mx = a.max(axis=1, keepdims=True)
+    return mx + np.log(np.exp(a - mx).sum(axis=1, keepdims=True))
+
+
+def _background_weights(delta: np.ndarray, theta: float) -> np.ndarray:
+    """Log-ratio similarity ``w_f(i, j) = log(theta * min(beta_f(i), beta_f(j)) / Delta_f(i, j))``.
+
+    ``beta_f(i)`` is the median distance of demonstration ``i`` to all others in
+    framing ``f``: with several tasks, most other demonstrations belong to other
+    tasks, so the median is what "unrelated" looks like for this demonstration in
+    this framing. A pair scores positive when it is closer than ``theta`` times
+    the background of *both* demonstrations; the smaller background is used so
+    that a featureless demonstration that is a little like everything (a short
+    straight reach) cannot join a group whose members are otherwise distinctive.
+    """
+    n_f, n, _ = delta.shape
+    off = ~np.eye(n, dtype=bool)
+    beta = np.median(delta[:, off].reshape(n_f, n, n - 1), axis=2)
+    beta = np.maximum(beta, 1e-12)
+    scale = np.minimum(beta[:, :, None], beta[:, None, :])
+    w = np.log(theta * scale / np.maximum(delta, 1e-3 * scale))
+    w[:, ~off] = 0.0
+    return w
+
+
+class DefaultGrouping:
+    """The project's grouping: agglomerative merging with one framing per group.
+
+    Each pair of demonstrations gets, in every framing, a log-ratio similarity
+    ``w = log(theta * background / Delta)`` (see :func:`_background_weights`): positive
+    when the pair is closer than ``theta`` times what unrelated demonstrations look
+    like to either of them. Groups are grown by average linkage on ``w`` in which
+    a group lives in one framing: the evidence for a group in framing ``f`` is the
+    sum of ``w_f`` over its pairs, a merge takes the framing in which the merged
+    group has the most evidence, and a merge is made only when
+
+    * the mean cross-pair similarity in that framing is positive (the two parts
+      are, on average, clearly alike), and
+    * the merged group has more evidence than the two parts had, each in its own
+      best framing (a merge may not win by forcing parts into a framing where
+      they no longer cohere).
+
+    Merges run in decreasing order of mean cross-pair similarity until none
+    qualifies. There is no number of tasks and no distance threshold in units of
+    the measure: ``theta`` is a ratio to each demonstration's own background.
+    Singletons are reported as ungrouped (``-1``).
+
+    Parameters
+    ----------
+    theta : float
+        A pair is similar when its distance is below ``theta`` times the typical
+        distance of each of its demonstrations to the others (0.5: at least twice
+        as close as unrelated demonstrations).
+    min_group_size : int
+        Smaller groups are reported as ungrouped.
+    framing_complexity : sequence of F numbers or None
+        How much of the context each framing depends on (for example 0 for the
+        absolute frame, 1 for an object or start frame, 2 for a concatenation).
+        Used only to break ties between framings that the data cannot tell apart;
+        ``None`` treats all framings as equally simple (ties go to the lower index).
+
+    Attributes
+    ----------
+    labels_ : ndarray of shape (N,)
+        Group of each demonstration, ``-1`` when ungrouped.
+    n_groups_ : int
+    framings_ : ndarray of shape (n_groups_,)
+        Framing of each group.
+    framing_evidence_ : ndarray of shape (n_groups_, F)
+        Mean pair similarity ``w_f`` within each group, per framing.
+    weights_ : ndarray of shape (F, N, N)
+        The pair similarities ``w_f(i, j)`` in input order.
+
+    Notes
+    -----
+    Framing choice: the framing with the highest mean pair similarity, unless a
+    simpler framing is statistically indistinguishable from it: the difference of
+    mean pair similarities is compared to its jackknife standard error over the
+    group's members (leave one demonstration out), and a framing within one
+    standard error counts as tied. Groups of two cannot be jackknifed and take
+    the best framing outright.
+
+    The estimator works in a canonical order of the demonstrations (sorted by
+    their distance profiles) and has no random component, so it is deterministic
+    and a permutation of the input permutes ``labels_`` and nothing else.
+    """
+
+    def __init__(
+        self,
+        theta: float = 0.5,
+        min_group_size: int = 2,
+        framing_complexity: np.ndarray | None = None,
+    ) -> None:
+        self.theta = theta
+        self.min_group_size = min_group_size
+        self.framing_complexity = framing_complexity
+
+    def fit(self, Delta: np.ndarray, y: None = None) -> DefaultGrouping:
+        """Group the demonstrations of the distance tensor ``Delta`` (F, N, N)."""
+        delta = _check_delta(Delta)
+        n_f, n, _ = delta.shape
+        if not 0 < self.theta < 1:
+            raise InputError(None, "theta", f"must be in (0, 1), got {self.theta}")
+        complexity = self._complexity(n_f)
+        order = _canonical_order(delta)
+        w = _background_weights(delta[:, order][:, :, order], self.theta)
+        clusters = self._agglomerate(w)
+        groups = [order[c] for c in clusters if len(c) >= max(self.min_group_size, 2)]
+        self.labels_ = _relabel(groups, n)
+        self.n_groups_ = len(groups)
+        groups = sorted(groups, key=lambda g: int(np.min(g)))
+        w_input = np.empty_like(w)
+        inv = np.argsort(order)
+        w_input[:] = w[:, inv][:, :, inv]
+        self.weights_ = w_input
+        evidence = np.zeros((len(groups), n_f))
+        framings = np.zeros(len(groups), dtype=int)
+        for g, members in enumerate(groups):
+            evidence[g], framings[g] = self._framing(w_input, np.sort(members), complexity)
+        self.framing_evidence_ = evidence
+        self.framings_ = framings
+        return self
+
+    def fit_predict(self, Delta: np.ndarray, y: None = None) -> np.ndarray:
+        """Fit and return ``labels_``."""
+        return self.fit(Delta).labels_
+
+    def _complexity(self, n_f: int) -> np.ndarray:
+        if self.framing_complexity is None:
+            return np.zeros(n_f)
+        c = np.asarray(self.framing_complexity, dtype=float)
+        if c.shape != (n_f,):
+            raise InputError(None, "framing_complexity", f"needs {n_f} values, got {c.shape}")
+        return c
+
+    @staticmethod
+    def _agglomerate(w: np.ndarray) -> list[np.ndarray]:
+        """Average-linkage merging on ``w`` with one framing per cluster."""
+        n_f, n, _ = w.shape
+        cross = w.copy()  # cross[f, a, b]: sum of w_f over pairs between clusters a and b
+        within = np.zeros((n_f, n))  # within[f, a]: sum of w_f over pairs inside a
+        size = np.ones(n)
+        alive = np.ones(n, dtype=bool)
+        members: list[list[int]] = [[i] for i in range(n)]
+        pair_ok = ~np.eye(n, dtype=bool)
+        while True:
+            best_self = within.max(axis=0)
+            total = within[:, :, None] + within[:, None, :] + cross
+            f_star = total.argmax(axis=0)
+            gain = total.max(axis=0) - best_self[:, None] - best_self[None, :]
+            link = np.take_along_axis(cross, f_star[None], axis=0)[0] / np.outer(size, size)
+            ok = pair_ok & alive[:, None] & alive[None, :] & (gain > 0) & (link > 0)
+            if not ok.any():
+                break
+            a, b = divmod(int(np.argmax(np.where(ok, link, -np.inf))), n)
+            a, b = min(a, b), max(a, b)
+            within[:, a] += within[:, b] + cross[:, a, b]
+            cross[:, a, :] += cross[:, b, :]
+            cross[:, :, a] += cross[:, :, b]
+            cross[:, a, a] = 0.0
+            size[a] += size[b]
+            alive[b] = False
+            members[a] += members[b]
+            members[b] = []
+        return [np.array(sorted(members[c])) for c in np.flatnonzero(alive)]
+
+    @staticmethod
+    def _framing(w: np.ndarray, members: np.ndarray, complexity: np.ndarray) -> tuple:
+        """Mean pair similarity per framing and the chosen framing (see class Notes)."""
+        sub = w[:, members][:, :, members]
+        m = len(members)
+        mean = sub.sum(axis=(1, 2)) / (m * (m - 1))
+        best = int(np.argmax(mean))
+        if m < 3:
+            return mean, best
+        # Jackknife: mean pair similarity with member i left out, per framing.
+        row = sub.sum(axis=2)  # (F, m): sum of w over member i's pairs
+        loo = (sub.sum(axis=(1, 2))[:, None] - 2 * row) / ((m - 1) * (m - 2))
+        diff = loo[best][None, :] - loo  # (F, m)
+        se = np.sqrt((m - 1) / m * np.sum((diff - diff.mean(axis=1, keepdims=True)) ** 2, axis=1))
+        tied = (mean[best] - mean) <= se
+        candidates = np.flatnonzero(tied)
+        simplest = candidates[complexity[candidates] == complexity[candidates].min()]
+        return mean, int(simplest[np.argmax(mean[simplest])])

@@ -1,0 +1,227 @@
+"""Policy similarity between demonstrations (Cederborg & Oudeyer 2013, appendix VI-A).
+
+Two demonstrations are instances of the same policy when, wherever their states come
+close in some framing, the hand moves in the same direction. The paper measures this
+as a directed distance: for every point of demonstration ``t`` take the point of
+demonstration ``k`` nearest in state space and square the angle between their
+velocities; ``D_{t;k}`` is the mean of these squared angles (in rad^2, so the measure
+ranges over ``[0, pi^2]`` and two unrelated policies score about ``pi^2 / 3``, the
+mean squared difference of two independent uniform directions). The paper then
+symmetrises with ``min(D_{t;k}, D_{k;t})``; ``max`` is offered too because it is
+what makes short demonstrations (a push, a reach) stop looking like any
+demonstration that contains a segment in the same direction (see
+``docs/grouping.md`` and ``/work/shared/notes/reference.md``).
+
+Points whose speed is below ``min_speed`` have no direction. They are removed from
+both sides before matching: they neither contribute a term to the mean over the
+points of ``t`` nor can they be the nearest point of ``k``. Resting phases (every
+demonstration starts and ends at rest near the same place) would otherwise be
+matched to each other with arbitrary angles and add noise that has nothing to do
+with the policy. A demonstration with no moving point at all carries no
+directional information; its distance to anything is the chance level
+``pi^2 / 3``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from gavagai.errors import InputError
+
+__all__ = ["CHANCE_LEVEL", "directed_distance", "similarity_tensor"]
+
+#: Mean squared angle between two independent uniformly random directions, in rad^2.
+CHANCE_LEVEL = float(np.pi**2 / 3.0)
+
+#: Default speed (paper units per second) below which a velocity has no direction.
+#: Demonstrated speeds are 0.5-2 units/s, so this removes only rest and the slowest
+#: part of starting and stopping. At 20 Hz, position noise of 0.002 units already gives
+#: finite-difference velocities of about 0.04 units/s in random directions; with a
+#: threshold of 0.05 such a noisy last point of one demonstration became the nearest
+#: point for the whole overshoot of another and raised a same-task distance from
+#: 0.03 to 3.45 (docs/grouping.md).
+DEFAULT_MIN_SPEED = 0.1
+
+
+def _as_demo(states: np.ndarray, velocities: np.ndarray, field: str) -> tuple[np.ndarray, ...]:
+    """Check one demonstration's arrays and return them as float arrays."""
+    s = np.asarray(states, dtype=float)
+    v = np.asarray(velocities, dtype=float)
+    if s.ndim != 2 or s.shape[0] == 0:
+        raise InputError(None, field, f"states must be a non-empty (T, d) array, got {s.shape}")
+    if v.ndim != 2 or v.shape != (s.shape[0], 2):
+        raise InputError(
+            None, field, f"velocities must be ({s.shape[0]}, 2) to match states, got {v.shape}"
+        )
+    if not (np.all(np.isfinite(s)) and np.all(np.isfinite(v))):
+        raise InputError(None, field, "states and velocities must be finite")
+    return s, v
+
+
+def _check_options(min_speed: float, max_gap: float | None) -> None:
+    if not (np.isfinite(min_speed) and min_speed > 0):
+        raise InputError(None, "min_speed", f"must be a positive number, got {min_speed}")
+    if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 0):
+        raise InputError(None, "max_gap", f"must be None or a positive number, got {max_gap}")
+
+
+def _moving(s: np.ndarray, v: np.ndarray, min_speed: float) -> tuple[np.ndarray, np.ndarray]:
+    speed = np.hypot(v[:, 0], v[:, 1])
+    keep = speed >= min_speed
+    return s[keep], v[keep] / speed[keep, None]
+
+
+def _angles(u: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Unsigned angle in [0, pi] between unit vectors, row by row.
+
+    ``arctan2(|cross|, dot)`` stays accurate near 0 and pi where ``arccos`` loses
+    half of the digits.
+    """
+    cross = u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+    dot = u[:, 0] * w[:, 0] + u[:, 1] * w[:, 1]
+    return np.arctan2(np.abs(cross), dot)
+
+
+def _squared_angles(
+    p_query: np.ndarray, u_query: np.ndarray, tree: cKDTree, u_tree: np.ndarray, max_gap
+) -> np.ndarray:
+    """delta_p^2 for each query point against its nearest tree point."""
+    dist, idx = tree.query(p_query)
+    delta2 = _angles(u_query, u_tree[idx]) ** 2
+    if max_gap is not None:
+        delta2 = np.where(dist > max_gap, CHANCE_LEVEL, delta2)
+    return delta2
+
+
+def directed_distance(
+    states_t: np.ndarray,
+    vel_t: np.ndarray,
+    states_k: np.ndarray,
+    vel_k: np.ndarray,
+    *,
+    min_speed: float = DEFAULT_MIN_SPEED,
+    max_gap: float | None = None,
+) -> float:
+    """Directed policy distance ``D_{t;k}`` of the paper's appendix VI-A.
+
+    Parameters
+    ----------
+    states_t, states_k : ndarray of shape (T_t, d) and (T_k, d)
+        States of the two demonstrations in one framing (the hand position, or a
+        concatenation such as robot+object frames).
+    vel_t, vel_k : ndarray of shape (T_t, 2) and (T_k, 2)
+        Hand velocities seen in the same framing.
+    min_speed : float
+        Speed under which a velocity is treated as having no direction (see the
+        module docstring for why such points are dropped on both sides).
+    max_gap : float or None
+        Not in the paper (``None``, the default, is the paper's measure). When
+        set, a point of ``t`` whose nearest point of ``k`` is farther than
+        ``max_gap`` (state units) counts as unexplained and scores the chance
+        level ``pi^2 / 3`` instead of the angle to a far-away point.
+
+    Returns
+    -------
+    float
+        Mean over the moving points ``p`` of ``t`` of ``delta_p^2``, where
+        ``delta_p`` in ``[0, pi]`` is the angle between the velocity at ``p`` and
+        the velocity at the moving point of ``k`` nearest to ``p``. The chance level
+        ``pi^2 / 3`` when either demonstration has no moving point.
+    """
+    s_t, v_t = _as_demo(states_t, vel_t, "states_t")
+    s_k, v_k = _as_demo(states_k, vel_k, "states_k")
+    if s_t.shape[1] != s_k.shape[1]:
+        raise InputError(
+            None, "states_k", f"dimension {s_k.shape[1]} differs from states_t {s_t.shape[1]}"
+        )
+    _check_options(min_speed, max_gap)
+    p_t, u_t = _moving(s_t, v_t, min_speed)
+    p_k, u_k = _moving(s_k, v_k, min_speed)
+    if len(p_t) == 0 or len(p_k) == 0:
+        return CHANCE_LEVEL
+    return float(np.mean(_squared_angles(p_t, u_t, cKDTree(p_k), u_k, max_gap)))
+
+
+def similarity_tensor(
+    states: Sequence[Sequence[np.ndarray]],
+    velocities: Sequence[Sequence[np.ndarray]],
+    symmetrize: str = "min",
+    *,
+    min_speed: float = DEFAULT_MIN_SPEED,
+    max_gap: float | None = None,
+) -> np.ndarray:
+    """Distance tensor ``Delta[f, t, k]`` between all pairs of demonstrations.
+
+    Parameters
+    ----------
+    states : sequence of F sequences of N arrays (T_n, d_f)
+        ``states[f][n]``: hand state of demonstration ``n`` seen in framing ``f``.
+    velocities : sequence of F sequences of N arrays (T_n, 2)
+        ``velocities[f][n]``: hand velocity in framing ``f`` (framings may rotate).
+    symmetrize : {"min", "max"}
+        ``"min"`` is the paper's ``min(D_{t;k}, D_{k;t})``: two demonstrations are
+        close when either one is explained by the other, which lets a short
+        demonstration match any longer one containing a similar segment.
+        ``"max"`` requires both directions to agree (better on experiment-2-like
+        data, see ``docs/grouping.md``).
+    min_speed, max_gap : float
+        See :func:`directed_distance`.
+
+    Returns
+    -------
+    ndarray of shape (F, N, N)
+        Symmetric in the last two axes, zero on the diagonal, values in
+        ``[0, pi^2]``.
+
+    Notes
+    -----
+    For each framing and each demonstration ``k`` one k-d tree is built and the
+    moving points of all demonstrations are queried against it in a single call,
+    so the cost is ``F N`` tree queries of ``sum_n T_n`` points each
+    (``F N^2 T log T`` operations) with no Python loop over pairs.
+    """
+    if symmetrize not in ("min", "max"):
+        raise InputError(None, "symmetrize", f"must be 'min' or 'max', got {symmetrize!r}")
+    _check_options(min_speed, max_gap)
+    if len(states) == 0 or len(states) != len(velocities):
+        raise InputError(None, "states", "need one list of demonstrations per framing")
+    n_demos = len(states[0])
+    if n_demos == 0:
+        raise InputError(None, "states", "no demonstrations")
+    n_framings = len(states)
+    directed = np.empty((n_framings, n_demos, n_demos))
+    for f in range(n_framings):
+        if len(states[f]) != n_demos or len(velocities[f]) != n_demos:
+            raise InputError(None, f"states[{f}]", f"expected {n_demos} demonstrations")
+        points, units = [], []
+        for n in range(n_demos):
+            s, v = _as_demo(states[f][n], velocities[f][n], f"states[{f}][{n}]")
+            if n > 0 and s.shape[1] != points[0].shape[1]:
+                raise InputError(None, f"states[{f}][{n}]", "state dimension differs in framing")
+            p, u = _moving(s, v, min_speed)
+            points.append(p)
+            units.append(u)
+        counts = np.array([len(p) for p in points])
+        owner = np.repeat(np.arange(n_demos), counts)
+        all_p = np.concatenate(points)
+        all_u = np.concatenate(units)
+        column = np.full(n_demos, CHANCE_LEVEL)
+        for k in range(n_demos):
+            column[:] = CHANCE_LEVEL
+            if counts[k] > 0 and len(all_p) > 0:
+                delta2 = _squared_angles(all_p, all_u, cKDTree(points[k]), units[k], max_gap)
+                sums = np.bincount(owner, weights=delta2, minlength=n_demos)
+                moving = counts > 0
+                column[moving] = sums[moving] / counts[moving]
+            directed[f, :, k] = column
+    swapped = np.swapaxes(directed, 1, 2)
+    if symmetrize == "min":
+        delta = np.minimum(directed, swapped)
+    else:
+        delta = np.maximum(directed, swapped)
+    idx = np.arange(n_demos)
+    delta[:, idx, idx] = 0.0
+    return delta

@@ -1,0 +1,210 @@
+"""Projection of variable-length sequences to a few numbers: kernels on prototypes.
+
+The paper's learner cannot feed a raw speech wave or gesture path to its context
+models, so it describes each one by its similarity to a few prototype sequences,
+found by a k-means variant under DTW on an independent episode (one the
+experiment's words or gestures do not occur in). :class:`PrototypeProjector` does
+this for any kind of sequence: MFCC frames (T, 13) for speech, normalised paths
+(T, 2) from :func:`gesture_features` for gestures.
+
+Prototypes are medoids (members of the episode), because the DTW mean of a set of
+sequences is not defined in closed form; the clusters are found by k-medoids
+with k-medoids++ seeding and alternating assignment / medoid updates, restarted
+``n_init`` times (the lowest total distance wins), all on one precomputed DTW
+matrix, so the result is deterministic given ``random_state``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from gavagai.perception.dtw import pairwise_dtw
+
+__all__ = ["PrototypeProjector", "gesture_features", "k_medoids"]
+
+
+def k_medoids(
+    distances: np.ndarray,
+    n_clusters: int,
+    rng: np.random.Generator,
+    n_init: int = 10,
+    max_iter: int = 100,
+) -> tuple[np.ndarray, float]:
+    """k-medoids on a precomputed distance matrix.
+
+    Each restart seeds with k-medoids++ (first medoid uniform, each next one with
+    probability proportional to the squared distance to the nearest medoid so
+    far), then alternates assigning every point to its nearest medoid and moving
+    each medoid to the member with the least summed distance to its cluster,
+    until nothing changes.
+
+    Returns
+    -------
+    medoids : numpy.ndarray
+        Indices of the ``n_clusters`` medoids, sorted.
+    inertia : float
+        Sum of distances from every point to its medoid.
+    """
+    d = np.asarray(distances, dtype=np.float64)
+    n = d.shape[0]
+    if d.shape != (n, n):
+        raise ValueError(f"need a square distance matrix, got {d.shape}")
+    if not 1 <= n_clusters <= n:
+        raise ValueError(f"cannot choose {n_clusters} medoids among {n} sequences")
+    best, best_inertia = None, np.inf
+    for _ in range(max(1, n_init)):
+        medoids = [int(rng.integers(n))]
+        nearest = d[medoids[0]].copy()
+        while len(medoids) < n_clusters:
+            weights = nearest**2
+            weights[medoids] = 0.0
+            total = weights.sum()
+            if total > 0:
+                pick = int(rng.choice(n, p=weights / total))
+            else:  # every remaining point coincides with a medoid
+                pick = int(rng.choice(np.setdiff1d(np.arange(n), medoids)))
+            medoids.append(pick)
+            nearest = np.minimum(nearest, d[pick])
+        medoids = np.array(medoids)
+        for _ in range(max_iter):
+            labels = np.argmin(d[:, medoids], axis=1)
+            labels[medoids] = np.arange(n_clusters)  # a medoid belongs to its own cluster
+            new = medoids.copy()
+            for c in range(n_clusters):
+                members = np.flatnonzero(labels == c)
+                new[c] = members[np.argmin(d[np.ix_(members, members)].sum(axis=1))]
+            if np.array_equal(new, medoids):
+                break
+            medoids = new
+        inertia = float(d[:, medoids].min(axis=1).sum())
+        if inertia < best_inertia - 1e-12:
+            best, best_inertia = np.sort(medoids), inertia
+    return best, best_inertia
+
+
+class PrototypeProjector:
+    """Kernel features exp(-DTW / sigma) of a sequence to prototype sequences.
+
+    Parameters
+    ----------
+    n_prototypes : int
+        Number of prototypes, i.e. the dimension of the projection (the paper
+        uses 3; 8-16 separate more words).
+    sigma : float, optional
+        Kernel width in DTW-distance units. If None it is learned in :meth:`fit`
+        as the median, over the fitted sequences that are not prototypes, of the
+        DTW distance to their nearest prototype: a typical within-cluster distance,
+        so a sequence like the episode's gets features around exp(-1) for its own
+        prototype, and the features do not saturate at 0 or 1.
+    n_init : int
+        k-medoids restarts; the one with the lowest total distance is kept.
+    random_state : int, numpy.random.Generator or None
+        Seeds the k-medoids++ initialisation.
+
+    Attributes
+    ----------
+    prototypes_ : list of numpy.ndarray
+        The medoid sequences.
+    prototype_indices_ : numpy.ndarray
+        Their positions in the fitted list.
+    sigma_ : float
+        The kernel width used.
+    inertia_ : float
+        Sum of DTW distances of the fitted sequences to their nearest prototype.
+    n_features_in_ : int
+        Feature dimension d of the (T, d) sequences.
+    """
+
+    def __init__(
+        self,
+        n_prototypes: int = 3,
+        sigma: float | None = None,
+        random_state=None,
+        n_init: int = 10,
+    ) -> None:
+        self.n_prototypes = n_prototypes
+        self.sigma = sigma
+        self.random_state = random_state
+        self.n_init = n_init
+
+    def fit(self, sequences: Sequence[np.ndarray], y=None) -> PrototypeProjector:
+        """Find the prototypes (and sigma) on an independent episode of sequences."""
+        seqs = [np.asarray(s, dtype=np.float64) for s in sequences]
+        if len(seqs) < self.n_prototypes:
+            raise ValueError(
+                f"need at least {self.n_prototypes} sequences to find as many prototypes"
+            )
+        dist = pairwise_dtw(seqs)
+        rng = np.random.default_rng(self.random_state)
+        idx, inertia = k_medoids(dist, self.n_prototypes, rng, n_init=self.n_init)
+        self.prototype_indices_ = idx
+        self.prototypes_ = [seqs[i].copy() for i in idx]
+        self.inertia_ = inertia
+        self.n_features_in_ = 1 if seqs[0].ndim == 1 else seqs[0].shape[1]
+        if self.sigma is None:
+            others = np.setdiff1d(np.arange(len(seqs)), idx)
+            nearest = dist[np.ix_(others, idx)].min(axis=1) if others.size else np.zeros(0)
+            positive = nearest[nearest > 0]
+            self.sigma_ = float(np.median(positive)) if positive.size else 1.0
+        else:
+            if not self.sigma > 0:
+                raise ValueError(f"sigma must be positive, got {self.sigma}")
+            self.sigma_ = float(self.sigma)
+        return self
+
+    def distances(self, sequences: Sequence[np.ndarray]) -> np.ndarray:
+        """DTW distance of every sequence to every prototype, shape (n, n_prototypes)."""
+        if not hasattr(self, "prototypes_"):
+            raise RuntimeError("PrototypeProjector is not fitted; call fit first")
+        return pairwise_dtw(list(sequences), self.prototypes_)
+
+    def transform(self, sequences: Sequence[np.ndarray]) -> np.ndarray:
+        """Kernel features exp(-d / sigma_), shape (n, n_prototypes), in (0, 1]."""
+        return np.exp(-self.distances(sequences) / self.sigma_)
+
+    def fit_transform(self, sequences: Sequence[np.ndarray], y=None) -> np.ndarray:
+        """Fit on ``sequences`` and project them."""
+        return self.fit(sequences).transform(sequences)
+
+
+def gesture_features(path: np.ndarray, n_points: int = 64) -> np.ndarray:
+    """A gesture's shape, independent of where and how large it was drawn.
+
+    The path is resampled to ``n_points`` points equally spaced along its arc
+    length (so drawing speed and sampling rate do not matter, only the shape and
+    its direction of travel), then centred on the mean of those points and scaled
+    so that their RMS distance to the centre is 1. A path that does not move (a
+    single point, or "no gesture") has no shape: it maps to ``n_points`` zeros.
+
+    Parameters
+    ----------
+    path : numpy.ndarray
+        Shape (T, 2) (any dimension works), points in drawing order.
+    n_points : int
+        Length of the resampled path.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n_points, d).
+    """
+    p = np.asarray(path, dtype=np.float64)
+    if p.ndim != 2 or p.shape[0] == 0:
+        raise ValueError(f"a gesture path is a non-empty (T, d) array, got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("the gesture path contains NaN or infinite values")
+    if n_points < 2:
+        raise ValueError("n_points must be at least 2")
+    step = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    keep = np.concatenate([[True], step > 0])
+    p, step = p[keep], step[step > 0]
+    if p.shape[0] < 2:
+        return np.zeros((n_points, p.shape[1]))
+    arc = np.concatenate([[0.0], np.cumsum(step)])
+    targets = np.linspace(0.0, arc[-1], n_points)
+    resampled = np.column_stack([np.interp(targets, arc, p[:, k]) for k in range(p.shape[1])])
+    resampled -= resampled.mean(axis=0)
+    rms = np.sqrt(np.mean(np.sum(resampled**2, axis=1)))
+    return resampled / rms if rms > 0 else np.zeros_like(resampled)

@@ -1,0 +1,649 @@
+"""The experiment spec: a TOML file that says what the teacher demonstrates.
+
+A spec names the tasks, what triggers each (a word, a gesture, where the object or
+the hand start is), how the teacher responds (a circle around the object, a square,
+a LASA letter, a push, ...) and in which framing the task is defined (ground truth,
+used only to score the learner). The schema is documented in ``docs/spec.md``;
+this module is its single implementation, so every check on a spec lives here and
+fails with an :class:`~gavagai.errors.InputError` that names the file and the field
+(``tasks[2].response.kind``) before any work starts.
+
+All coordinates are paper units in the robot frame: x to the right, y away from
+the robot (whose base is at negative y).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from os import PathLike
+from typing import Any, ClassVar
+
+import numpy as np
+
+from gavagai.errors import InputError
+
+__all__ = [
+    "DIRECTIONS",
+    "FRAMINGS",
+    "LEARNERS",
+    "RESPONSE_KINDS",
+    "Box",
+    "Circle",
+    "Defaults",
+    "ExperimentSpec",
+    "Lasa",
+    "Point",
+    "Push",
+    "Reach",
+    "Response",
+    "Speech",
+    "Square",
+    "Task",
+    "Triangle",
+    "Video",
+    "load_spec",
+    "parse_spec",
+    "register_framing",
+]
+
+#: Framings a spec may name, in the learner's coordinate systems: "robot" (absolute,
+#: the paper's f_1 / f_r), "object" (object-centred, f_2 / f_o), "start" (centred on
+#: the hand's start, f_s) and "robot+object" (the two concatenated, experiment 1's
+#: f_3). The one list of known framings: extend it with :func:`register_framing`
+#: (always read it as ``spec.FRAMINGS``, not through a copied name).
+FRAMINGS: tuple[str, ...] = ("robot", "object", "start", "robot+object")
+
+#: Learner configurations: "default" (this project's choices) or "paper" (the
+#: paper's algorithm as printed, read as in the notes).
+LEARNERS: tuple[str, ...] = ("default", "paper")
+
+#: Drawing directions seen from above with y away from the robot.
+DIRECTIONS: tuple[str, ...] = ("ccw", "cw")
+
+#: Named points a response can refer to (or give ``[x, y]`` in the robot frame).
+POINT_NAMES: tuple[str, ...] = ("origin", "object", "start")
+
+SPEECH_VOICES: tuple[str, ...] = ("one", "many")
+SQUARE_CORNERS: tuple[str, ...] = ("center", "bottom-left", "bottom-right", "top-left", "top-right")
+TRIANGLE_CORNERS: tuple[str, ...] = ("center", "bottom-left", "bottom-right", "top")
+PUSH_HEADINGS: tuple[str, ...] = ("away", "from-start")
+
+#: The highest nominal hand speed a response may ask for (paper units per second):
+#: the teacher's hand stays below about 2 units/s everywhere.
+MAX_SPEED = 1.5
+
+
+def register_framing(name: str) -> None:
+    """Add a framing name to :data:`FRAMINGS` so that specs may use it.
+
+    The learner module that implements a new framing (e.g. a start-to-target
+    frame for the paper's task 7) registers it at import time.
+    """
+    global FRAMINGS
+    if not isinstance(name, str) or not name.strip() or name != name.strip():
+        raise ValueError(f"a framing name is a non-empty string without spaces, got {name!r}")
+    if name not in FRAMINGS:
+        FRAMINGS = (*FRAMINGS, name)
+
+
+# --------------------------------------------------------------------------- values
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned region ``x[0] <= x <= x[1]``, ``y[0] <= y <= y[1]``, sampled uniformly."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """One point drawn uniformly in the box."""
+        return np.array([rng.uniform(*self.x), rng.uniform(*self.y)])
+
+    def contains(self, p) -> bool:
+        """Whether point ``p`` lies in the (closed) box."""
+        return bool(self.x[0] <= p[0] <= self.x[1] and self.y[0] <= p[1] <= self.y[1])
+
+    def overlaps(self, other: Box) -> bool:
+        """Whether the two boxes share more than a boundary."""
+        return (
+            self.x[0] < other.x[1]
+            and other.x[0] < self.x[1]
+            and self.y[0] < other.y[1]
+            and other.y[0] < self.y[1]
+        )
+
+    @property
+    def center(self) -> np.ndarray:
+        return np.array([(self.x[0] + self.x[1]) / 2, (self.y[0] + self.y[1]) / 2])
+
+
+@dataclass(frozen=True)
+class Point:
+    """A point of a response: a named point of the context or a fixed robot-frame point.
+
+    ``ref`` is "origin" (the robot frame's (0, 0)), "object", "start" (the hand's
+    start) or "fixed" (then ``xy`` holds the robot-frame coordinates).
+    """
+
+    ref: str
+    xy: tuple[float, float] = (0.0, 0.0)
+
+    def resolve(self, start: np.ndarray, object_pos: np.ndarray) -> np.ndarray:
+        """The point's robot-frame position in one episode."""
+        if self.ref == "object":
+            return np.asarray(object_pos, dtype=float).copy()
+        if self.ref == "start":
+            return np.asarray(start, dtype=float).copy()
+        if self.ref == "origin":
+            return np.zeros(2)
+        return np.array(self.xy, dtype=float)
+
+
+@dataclass(frozen=True)
+class Speech:
+    """A word the teacher says (``voice`` is an eSpeak NG voice name, "en" by default)."""
+
+    text: str
+    voice: str = "en"
+
+    def to_word(self) -> dict[str, str]:
+        """The word in the form :func:`gavagai.teacher.speech.utterance` takes."""
+        return {"text": self.text, "voice": self.voice}
+
+
+@dataclass(frozen=True)
+class Circle:
+    """Go ``laps`` times around ``center`` at ``radius``."""
+
+    kind: ClassVar[str] = "circle"
+    center: Point = field(default_factory=lambda: Point("object"))
+    radius: float = 0.5
+    direction: str = "ccw"
+    laps: float = 2.0
+    speed: float = 1.0
+
+
+@dataclass(frozen=True)
+class Square:
+    """A square of ``side`` whose ``corner`` ("center" or a corner) is at ``at``."""
+
+    kind: ClassVar[str] = "square"
+    side: float = 0.5
+    corner: str = "center"
+    at: Point = field(default_factory=lambda: Point("object"))
+    direction: str = "ccw"
+    laps: float = 2.0
+    speed: float = 1.0
+
+
+@dataclass(frozen=True)
+class Triangle:
+    """An equilateral triangle, apex away from the robot, whose ``corner`` is at ``at``."""
+
+    kind: ClassVar[str] = "triangle"
+    side: float = 0.8
+    corner: str = "center"
+    at: Point = field(default_factory=lambda: Point("object"))
+    direction: str = "ccw"
+    laps: float = 2.0
+    speed: float = 1.0
+
+
+@dataclass(frozen=True)
+class Lasa:
+    """One of the human LASA strokes of ``shape``, drawn from the hand start."""
+
+    kind: ClassVar[str] = "lasa"
+    shape: str = "LShape"
+    size: float = 1.0
+    rotation: float = 0.0
+    speed: float = 0.5
+
+
+@dataclass(frozen=True)
+class Push:
+    """Go behind the object and push it ``distance`` along ``heading``."""
+
+    kind: ClassVar[str] = "push"
+    distance: float = 0.5
+    heading: str = "away"
+    speed: float = 0.6
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Move the hand to ``target`` and stop."""
+
+    kind: ClassVar[str] = "reach"
+    target: Point = field(default_factory=lambda: Point("origin"))
+    speed: float = 0.7
+
+
+Response = Circle | Square | Triangle | Lasa | Push | Reach
+
+#: Response kind -> its dataclass. The one table of response kinds.
+RESPONSE_KINDS: dict[str, type] = {c.kind: c for c in (Circle, Square, Triangle, Lasa, Push, Reach)}
+
+
+@dataclass(frozen=True)
+class Defaults:
+    """Context of tasks that do not set their own (the ``[defaults]`` table)."""
+
+    object: Box = Box((-1.0, 1.0), (1.0, 2.0))
+    start: Box = Box((-0.25, 0.25), (-1.5, -1.25))
+    speech: Speech | None = None
+    gesture: str | None = None
+
+
+@dataclass(frozen=True)
+class Task:
+    """One task: its triggering context, the teacher's response and its true framing.
+
+    ``speech`` None means the teacher is silent (the room's noise is heard);
+    ``gesture`` None means no gesture. ``object`` and ``start`` are the regions the
+    object and the hand start are drawn from. ``framing`` is the ground truth,
+    used by the evaluation only.
+    """
+
+    name: str
+    response: Response
+    framing: str
+    speech: Speech | None
+    gesture: str | None
+    object: Box
+    start: Box
+
+
+@dataclass(frozen=True)
+class Video:
+    """Size and frame rate of rendered videos (even sizes: H.264 yuv420p needs them)."""
+
+    width: int = 480
+    height: int = 480
+    fps: int = 20
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """A parsed, checked experiment spec (see ``docs/spec.md``)."""
+
+    name: str
+    tasks: tuple[Task, ...]
+    framings: tuple[str, ...]
+    seed: int = 0
+    demos_per_task: int = 4
+    tests_per_task: int = 4
+    learner: str = "default"
+    speech_voices: str = "one"
+    control_rate_hz: float = 20.0
+    video: Video = Video()
+    defaults: Defaults = Defaults()
+    description: str = ""
+    source: str | None = None
+
+    @property
+    def task_names(self) -> tuple[str, ...]:
+        return tuple(t.name for t in self.tasks)
+
+    def task(self, name: str) -> Task:
+        """The task called ``name`` (KeyError if none)."""
+        for t in self.tasks:
+            if t.name == name:
+                return t
+        raise KeyError(name)
+
+
+# --------------------------------------------------------------------------- parsing
+
+_TOP_KEYS = {
+    "name",
+    "description",
+    "seed",
+    "framings",
+    "demos_per_task",
+    "tests_per_task",
+    "learner",
+    "speech_voices",
+    "control_rate_hz",
+    "video",
+    "defaults",
+    "tasks",
+}
+_DEFAULT_KEYS = {"object", "start", "speech", "gesture"}
+_TASK_KEYS = {"name", "speech", "gesture", "object", "start", "response", "framing"}
+
+
+class _Parser:
+    def __init__(self, source: str | None) -> None:
+        self.source = source
+
+    def fail(self, where: str | None, problem: str) -> InputError:
+        return InputError(self.source, where, problem)
+
+    # -- primitives
+    def table(self, value: Any, where: str) -> dict:
+        if not isinstance(value, dict):
+            raise self.fail(where, f"expected a table, got {_show(value)}")
+        return value
+
+    def keys(self, d: dict, where: str | None, allowed, required=()) -> None:
+        prefix = f"{where}." if where else ""
+        for key in d:
+            if key not in allowed:
+                raise self.fail(
+                    f"{prefix}{key}",
+                    f"unknown key {key!r}; expected one of {', '.join(sorted(allowed))}",
+                )
+        for key in required:
+            if key not in d:
+                raise self.fail(f"{prefix}{key}", "missing (required)")
+
+    def string(self, value: Any, where: str, choices=None) -> str:
+        if not isinstance(value, str):
+            raise self.fail(where, f"expected a string, got {_show(value)}")
+        if choices is not None and value not in choices:
+            raise self.fail(
+                where, f"unknown value {value!r}; expected one of {', '.join(map(repr, choices))}"
+            )
+        return value
+
+    def name(self, value: Any, where: str) -> str:
+        text = self.string(value, where)
+        if not text.strip():
+            raise self.fail(where, "must not be empty")
+        return text
+
+    def number(self, value: Any, where: str, *, lo=None, hi=None, lo_open=False) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(where, f"expected a number, got {_show(value)}")
+        x = float(value)
+        if not math.isfinite(x):
+            raise self.fail(where, f"expected a finite number, got {value!r}")
+        if lo is not None and (x <= lo if lo_open else x < lo):
+            raise self.fail(where, f"must be {'>' if lo_open else '>='} {lo}, got {value!r}")
+        if hi is not None and x > hi:
+            raise self.fail(where, f"must be <= {hi}, got {value!r}")
+        return x
+
+    def integer(self, value: Any, where: str, *, lo=None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(where, f"expected an integer, got {_show(value)}")
+        if lo is not None and value < lo:
+            raise self.fail(where, f"must be >= {lo}, got {value}")
+        return value
+
+    def positive(self, value: Any, where: str) -> float:
+        return self.number(value, where, lo=0.0, lo_open=True)
+
+    # -- composites
+    def box(self, value: Any, where: str) -> Box:
+        d = self.table(value, where)
+        self.keys(d, where, {"x", "y"}, required=("x", "y"))
+        bounds = []
+        for axis in ("x", "y"):
+            w = f"{where}.{axis}"
+            pair = d[axis]
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise self.fail(w, f"expected [lo, hi], got {_show(pair)}")
+            lo = self.number(pair[0], f"{w}[0]")
+            hi = self.number(pair[1], f"{w}[1]")
+            if not lo < hi:
+                raise self.fail(w, f"lo must be below hi, got [{pair[0]}, {pair[1]}]")
+            bounds.append((lo, hi))
+        return Box(*bounds)
+
+    def point(self, value: Any, where: str) -> Point:
+        if isinstance(value, str):
+            return Point(self.string(value, where, POINT_NAMES))
+        if isinstance(value, list) and len(value) == 2:
+            return Point(
+                "fixed",
+                (self.number(value[0], f"{where}[0]"), self.number(value[1], f"{where}[1]")),
+            )
+        raise self.fail(
+            where, f"expected 'origin', 'object', 'start' or [x, y], got {_show(value)}"
+        )
+
+    def speech(self, value: Any, where: str) -> Speech | None:
+        if isinstance(value, str):
+            if value == "none":
+                return None
+            if not value.strip():
+                raise self.fail(
+                    where, 'empty word; write "none" for a silent teacher, or the word to say'
+                )
+            return Speech(value)
+        if isinstance(value, dict):
+            self.keys(value, where, {"text", "voice"}, required=("text",))
+            text = self.string(value["text"], f"{where}.text")
+            if not text.strip():
+                raise self.fail(f"{where}.text", "empty word")
+            voice = self.name(value.get("voice", "en"), f"{where}.voice")
+            return Speech(text, voice)
+        raise self.fail(
+            where, f'expected a word, {{ text = ..., voice = ... }} or "none", got {_show(value)}'
+        )
+
+    def gesture(self, value: Any, where: str) -> str | None:
+        if value == "none":
+            return None
+        self.string(value, where)
+        from gavagai.teacher.lasa import check_shape
+
+        return check_shape(value, self.source, where)
+
+    def framing(self, value: Any, where: str) -> str:
+        return self.string(value, where, FRAMINGS)
+
+    def response(self, value: Any, where: str) -> Response:
+        d = self.table(value, where)
+        if "kind" not in d:
+            raise self.fail(
+                f"{where}.kind", f"missing; expected one of {', '.join(RESPONSE_KINDS)}"
+            )
+        kind = d["kind"]
+        if not isinstance(kind, str) or kind not in RESPONSE_KINDS:
+            raise self.fail(
+                f"{where}.kind",
+                f"unknown response kind {kind!r}; expected one of {', '.join(RESPONSE_KINDS)}",
+            )
+        cls = RESPONSE_KINDS[kind]
+        fields = [f for f in cls.__dataclass_fields__ if f != "kind"]
+        required = ("shape",) if kind == "lasa" else ()
+        self.keys(d, where, {"kind", *fields}, required=required)
+        args = {}
+        for key, raw in d.items():
+            if key == "kind":
+                continue
+            w = f"{where}.{key}"
+            if key in ("center", "at", "target"):
+                args[key] = self.point(raw, w)
+            elif key == "direction":
+                args[key] = self.string(raw, w, DIRECTIONS)
+            elif key == "corner":
+                args[key] = self.string(
+                    raw, w, SQUARE_CORNERS if kind == "square" else TRIANGLE_CORNERS
+                )
+            elif key == "heading":
+                args[key] = self.string(raw, w, PUSH_HEADINGS)
+            elif key == "shape":
+                self.string(raw, w)
+                from gavagai.teacher.lasa import check_shape
+
+                args[key] = check_shape(raw, self.source, w)
+            elif key == "rotation":
+                args[key] = self.number(raw, w, lo=-360.0, hi=360.0)
+            elif key == "speed":
+                args[key] = self.number(raw, w, lo=0.0, lo_open=True, hi=MAX_SPEED)
+            else:  # radius, side, laps, size, distance
+                args[key] = self.positive(raw, w)
+        return cls(**args)
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSpec:
+    """Check a spec given as a dict (as :mod:`tomllib` reads it) and build it.
+
+    Parameters
+    ----------
+    data : dict
+        The spec's tables and keys.
+    source : str or path-like, optional
+        Where the dict came from, named in every error.
+
+    Raises
+    ------
+    InputError
+        For the first unknown key, missing key or bad value, naming its field.
+    """
+    src = None if source is None else str(source)
+    p = _Parser(src)
+    if not isinstance(data, dict):
+        raise p.fail(None, f"a spec is a table of keys, got {_show(data)}")
+    p.keys(data, None, _TOP_KEYS, required=("name", "framings", "tasks"))
+
+    name = p.name(data["name"], "name")
+    description = p.string(data.get("description", ""), "description")
+    seed = p.integer(data.get("seed", 0), "seed", lo=0)
+    demos = p.integer(data.get("demos_per_task", 4), "demos_per_task", lo=2)
+    tests = p.integer(data.get("tests_per_task", 4), "tests_per_task", lo=0)
+    learner = p.string(data.get("learner", "default"), "learner", LEARNERS)
+    voices = p.string(data.get("speech_voices", "one"), "speech_voices", SPEECH_VOICES)
+    rate = p.number(data.get("control_rate_hz", 20.0), "control_rate_hz", lo=1.0, hi=1000.0)
+
+    raw_framings = data["framings"]
+    if not isinstance(raw_framings, list) or not raw_framings:
+        raise p.fail(
+            "framings", f"expected a non-empty list of framings, got {_show(raw_framings)}"
+        )
+    framings = tuple(p.framing(f, f"framings[{i}]") for i, f in enumerate(raw_framings))
+    for i, f in enumerate(framings):
+        if f in framings[:i]:
+            raise p.fail(f"framings[{i}]", f"framing {f!r} listed twice")
+
+    video = Video()
+    if "video" in data:
+        v = p.table(data["video"], "video")
+        p.keys(v, "video", {"width", "height", "fps"})
+        size = {}
+        for key in ("width", "height"):
+            if key in v:
+                size[key] = p.integer(v[key], f"video.{key}", lo=16)
+                if size[key] % 2 or size[key] > 4096:
+                    raise p.fail(f"video.{key}", f"must be even and <= 4096, got {size[key]}")
+        fps = p.integer(v.get("fps", 20), "video.fps", lo=1)
+        video = Video(**size, fps=fps)
+
+    defaults = Defaults()
+    if "defaults" in data:
+        d = p.table(data["defaults"], "defaults")
+        p.keys(d, "defaults", _DEFAULT_KEYS)
+        defaults = Defaults(
+            object=p.box(d["object"], "defaults.object") if "object" in d else defaults.object,
+            start=p.box(d["start"], "defaults.start") if "start" in d else defaults.start,
+            speech=p.speech(d["speech"], "defaults.speech") if "speech" in d else None,
+            gesture=p.gesture(d["gesture"], "defaults.gesture") if "gesture" in d else None,
+        )
+
+    raw_tasks = data["tasks"]
+    if not isinstance(raw_tasks, list) or not raw_tasks:
+        raise p.fail("tasks", "expected at least one [[tasks]] table")
+    tasks: list[Task] = []
+    for i, raw in enumerate(raw_tasks):
+        w = f"tasks[{i}]"
+        t = p.table(raw, w)
+        p.keys(t, w, _TASK_KEYS, required=("name", "response", "framing"))
+        tname = p.name(t["name"], f"{w}.name")
+        for other in tasks:
+            if other.name == tname:
+                raise p.fail(f"{w}.name", f"duplicate task name {tname!r}")
+        tasks.append(
+            Task(
+                name=tname,
+                response=p.response(t["response"], f"{w}.response"),
+                framing=p.framing(t["framing"], f"{w}.framing"),
+                speech=p.speech(t["speech"], f"{w}.speech") if "speech" in t else defaults.speech,
+                gesture=p.gesture(t["gesture"], f"{w}.gesture")
+                if "gesture" in t
+                else defaults.gesture,
+                object=p.box(t["object"], f"{w}.object") if "object" in t else defaults.object,
+                start=p.box(t["start"], f"{w}.start") if "start" in t else defaults.start,
+            )
+        )
+    _check_triggers_distinct(p, tasks)
+
+    return ExperimentSpec(
+        name=name,
+        tasks=tuple(tasks),
+        framings=framings,
+        seed=seed,
+        demos_per_task=demos,
+        tests_per_task=tests,
+        learner=learner,
+        speech_voices=voices,
+        control_rate_hz=rate,
+        video=video,
+        defaults=defaults,
+        description=description,
+        source=src,
+    )
+
+
+def _check_triggers_distinct(p: _Parser, tasks: list[Task]) -> None:
+    """Refuse two tasks whose contexts can coincide: the teacher would contradict itself.
+
+    Two contexts can coincide when the same word (or silence) and the same gesture
+    (or none) go with overlapping object regions and overlapping start regions.
+    """
+    for j, b in enumerate(tasks):
+        for a in tasks[:j]:
+            same_word = (a.speech is None) == (b.speech is None) and (
+                a.speech is None or a.speech.text.strip().lower() == b.speech.text.strip().lower()
+            )
+            if (
+                same_word
+                and a.gesture == b.gesture
+                and a.object.overlaps(b.object)
+                and a.start.overlaps(b.start)
+            ):
+                raise p.fail(
+                    f"tasks[{j}]",
+                    f"task {b.name!r} can have the same context as task {a.name!r} "
+                    "(same speech and gesture, overlapping object and start regions): "
+                    "give one of them a different trigger",
+                )
+
+
+_LINE = re.compile(r"line (\d+)")
+
+
+def load_spec(path: str | PathLike) -> ExperimentSpec:
+    """Read and check a TOML spec file.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not valid TOML (the field names the line)
+        or breaks the schema of ``docs/spec.md``.
+    """
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as exc:
+        raise InputError(path, None, f"cannot read the spec: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        m = _LINE.search(str(exc))
+        raise InputError(
+            path, f"line {m.group(1)}" if m else None, f"not valid TOML: {exc}"
+        ) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(path, None, f"not UTF-8 text: {exc}") from None
+    return parse_spec(data, path)

@@ -1,0 +1,82 @@
+"""`gavagai replay`: outputs on good input; exit 2, one line, no outputs on bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gavagai.cli import main
+
+
+def write_csv(path, rows, header="t,x,y"):
+    path.write_text(header + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n")
+    return path
+
+
+@pytest.fixture
+def good(tmp_path):
+    t = np.linspace(0, 2, 41)
+    return write_csv(tmp_path / "path.csv", np.c_[t, 0.4 * t, -1.4 + 0.5 * t])
+
+
+def test_replay_writes_report_and_video(good, tmp_path, capsys):
+    report, video = tmp_path / "out" / "r.json", tmp_path / "out" / "v.mp4"
+    rc = main(["replay", str(good), "--report", str(report), "--video", str(video),
+               "--width", "96", "--height", "96", "--fps", "10"])
+    assert rc == 0
+    data = json.loads(report.read_text())
+    run = data["runs"]["path.csv"]
+    assert run["position_rms_mm"] < 1.0 and run["duration_s"] == pytest.approx(2.0)
+    assert "pos RMS (mm)" in report.with_suffix(".md").read_text()
+    assert video.stat().st_size > 1000
+    assert "position error RMS" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("rows", "header", "field"),
+    [
+        ([[0, 0, -1.4], [1, float("nan"), -1.0]], "t,x,y", "sample 2 (x)"),
+        ([[0, 0, -1.4]], "t,x,y", "samples"),
+        ([[0, 0, -1.4], [1, 0, -1.3], [1, 0, -1.2]], "t,x,y", "sample 3 (t)"),
+        ([[0, 0, -1.4], [1, 30.0, 30.0]], "t,x,y", "sample 2 (x, y)"),
+        ([[0, 0, -1.4], [1, 0, -1.3]], "t,x", "header"),
+        ([[0, 0, -1.4], [1, "abc", -1.3]], "t,x,y", "line 3 (x)"),
+    ],
+)
+def test_bad_path_exit_2_names_file_and_field(tmp_path, capsys, rows, header, field):
+    bad = write_csv(tmp_path / "bad.csv", rows, header)
+    report = tmp_path / "r.json"
+    rc = main(["replay", str(bad), "--report", str(report), "--video", str(tmp_path / "v.mp4")])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert str(bad) in err and field in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv"]
+
+
+def test_missing_file_and_existing_output(tmp_path, good, capsys):
+    assert main(["replay", str(tmp_path / "nope.csv")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    report = tmp_path / "mine.json"
+    report.write_text("user data")
+    assert main(["replay", str(good), "--report", str(report)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert report.read_text() == "user data"
+
+
+def test_bad_input_prints_no_traceback(tmp_path):
+    bad = write_csv(tmp_path / "bad.csv", [[0, 0, -1.4]])
+    proc = subprocess.run([sys.executable, "-m", "gavagai.cli", "replay", str(bad)],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip().count("\n") == 0
+
+
+def test_help_explains_format(capsys):
+    with pytest.raises(SystemExit):
+        main(["replay", "--help"])
+    assert "t,x,y" in capsys.readouterr().out
