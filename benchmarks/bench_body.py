@@ -13,10 +13,10 @@ from __future__ import annotations
 import json
 import time
 
-import gavagai  # noqa: F401  (selects the EGL backend before mujoco loads)
 import mujoco
 import numpy as np
 
+import gavagai  # noqa: F401  (selects the EGL backend before mujoco loads)
 from gavagai.body.env import make_environment
 from gavagai.body.physics import MODEL_PATH
 from gavagai.body.render import VideoSettings, render_frames
@@ -69,10 +69,20 @@ def main() -> None:
     env = make_environment(20.0)
     raw = best_of(raw_steps_per_s)
     ctl = best_of(lambda: controlled_steps_per_s(env))
-    print(json.dumps({"metric": "physics_steps_per_s", "raw_mj_step": round(raw),
-                      "with_controller": round(ctl), "ratio_controller_vs_raw": round(ctl / raw, 3)}))
+    print(
+        json.dumps(
+            {
+                "metric": "physics_steps_per_s",
+                "raw_mj_step": round(raw),
+                "with_controller": round(ctl),
+                "ratio_controller_vs_raw": round(ctl / raw, 3),
+            }
+        )
+    )
     rtf = best_of(lambda: closed_loop_rtf(env))
-    print(json.dumps({"metric": "closed_loop_real_time_factor", "value": round(rtf, 1), "goal": 20}))
+    print(
+        json.dumps({"metric": "closed_loop_real_time_factor", "value": round(rtf, 1), "goal": 20})
+    )
     fps, _ = render_fps(env)
     print(json.dumps({"metric": "render_fps_480x480", "value": round(fps, 1), "goal": 40}))
 

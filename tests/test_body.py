@@ -29,7 +29,7 @@ def square_path(corner, side, speed, rate=200.0, laps=2):
     seg = np.tile(pts[1:], (laps, 1))
     path = [pts[0]]
     for a, b in zip(np.r_[[pts[0]], seg[:-1]], seg, strict=True):
-        n = int(round(np.linalg.norm(b - a) / speed * rate))
+        n = round(np.linalg.norm(b - a) / speed * rate)
         path.extend(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
     path = np.array(path)
     return np.arange(len(path)) / rate, path

@@ -25,8 +25,22 @@ def good(tmp_path):
 
 def test_replay_writes_report_and_video(good, tmp_path, capsys):
     report, video = tmp_path / "out" / "r.json", tmp_path / "out" / "v.mp4"
-    rc = main(["replay", str(good), "--report", str(report), "--video", str(video),
-               "--width", "96", "--height", "96", "--fps", "10"])
+    rc = main(
+        [
+            "replay",
+            str(good),
+            "--report",
+            str(report),
+            "--video",
+            str(video),
+            "--width",
+            "96",
+            "--height",
+            "96",
+            "--fps",
+            "10",
+        ]
+    )
     assert rc == 0
     data = json.loads(report.read_text())
     run = data["runs"]["path.csv"]
@@ -69,8 +83,12 @@ def test_missing_file_and_existing_output(tmp_path, good, capsys):
 
 def test_bad_input_prints_no_traceback(tmp_path):
     bad = write_csv(tmp_path / "bad.csv", [[0, 0, -1.4]])
-    proc = subprocess.run([sys.executable, "-m", "gavagai.cli", "replay", str(bad)],
-                          capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "gavagai.cli", "replay", str(bad)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().count("\n") == 0

@@ -25,8 +25,14 @@ def test_video_decodes_with_expected_frames_and_shows_arm(run, tmp_path):
     assert frames.shape[1:] == (160, 160, 3)
     last = frames[-1].astype(int)
     # The arm's links are dark blue-grey, the hand orange, the puck green.
-    link = (abs(last[..., 0] - 56) < 30) & (abs(last[..., 2] - 107) < 35) & (last[..., 2] > last[..., 0])
-    orange = (last[..., 0] > 180) & (last[..., 1] > 60) & (last[..., 1] < 190) & (last[..., 2] < 110)
+    link = (
+        (abs(last[..., 0] - 56) < 30)
+        & (abs(last[..., 2] - 107) < 35)
+        & (last[..., 2] > last[..., 0])
+    )
+    orange = (
+        (last[..., 0] > 180) & (last[..., 1] > 60) & (last[..., 1] < 190) & (last[..., 2] < 110)
+    )
     green = (last[..., 1] > last[..., 0] + 60) & (last[..., 1] > last[..., 2] + 40)
     assert link.sum() > 100 and orange.sum() > 10 and green.sum() > 10
     # The picture changes as the arm moves.

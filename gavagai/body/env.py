@@ -68,7 +68,7 @@ class ArmEnvironment(control.Environment):
     Raises :class:`gavagai.errors.OutOfReach` when ``start`` cannot be reached.
     """
 
-    def reset(self, start=None, object=None, object_contact=None):  # noqa: A002
+    def reset(self, start=None, object=None, object_contact=None):
         task: HandVelocityTask = self.task
         task.set_context(
             task.start if start is None else start,

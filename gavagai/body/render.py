@@ -51,6 +51,12 @@ def _make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Ren
         ) from exc
 
 
+def check_rendering() -> None:
+    """Fail early, with the alternatives, when no off-screen GL context can be made."""
+    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    _make_renderer(model, 16, 16).close()
+
+
 def _add_polyline(
     scene: mujoco.MjvScene, pts_m: np.ndarray, rgba: np.ndarray, width_px: float
 ) -> None:

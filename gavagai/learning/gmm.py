@@ -24,9 +24,10 @@ handful of demonstrations of a path give:
   slices along its principal axis (a neighbourhood of a path is a tube, and its
   slices are the pieces of a piecewise-linear model); ``"kmeans++"`` seeds from
   caller-given uniforms, so the answer never depends on hidden global state.
-  Either is refined by a few k-means rounds: slices cut across both branches
-  where a path crosses itself, and EM alone did not undo that (errors near 1
-  on a figure eight, against 0.04 with the rounds).
+  Either is refined by a few k-means rounds, as scikit-learn's k-means start
+  is: slices can cut across both branches where a path crosses itself. The
+  effect measured in ILO-GMR is small (4-D smooth test RMSE 0.045 -> 0.043 with
+  ``"axis"``; sparse figure-eight errors unchanged).
 """
 
 from __future__ import annotations
@@ -336,9 +337,9 @@ def init_resp(z, n_comp, init_code, uniforms, mean0, cov0, resp, n_lloyd):
 def _lloyd(z, resp, n_lloyd):
     """Refine hard labels (one-hot ``resp``) by up to ``n_lloyd`` k-means rounds.
 
-    Slices along one axis cut across the branches where two paths cross (an X
-    in the joint space); a few Lloyd rounds regroup the points by branch, as
-    scikit-learn's k-means start does, before EM's local search begins.
+    Slices along one axis can cut across the branches where two paths cross
+    (an X in the joint space); a few Lloyd rounds regroup the points by
+    proximity, as scikit-learn's k-means start does, before EM begins.
     """
     n, d = z.shape
     n_comp = resp.shape[1]

@@ -20,6 +20,7 @@ demonstrations were given, as the paper claims for its algorithm.
 from __future__ import annotations
 
 import numpy as np
+from scipy.stats import mannwhitneyu
 
 from gavagai.errors import InputError
 
@@ -316,15 +317,21 @@ class DefaultGrouping:
     group has the most evidence, and a merge is made only when
 
     * the mean cross-pair similarity in that framing is positive (the two parts
-      are, on average, clearly alike), and
+      are, on average, clearly alike),
     * the merged group has more evidence than the two parts had, each in its own
       best framing (a merge may not win by forcing parts into a framing where
-      they no longer cohere).
+      they no longer cohere), and
+    * the merge does not cross a gap: it is refused when the pairs across the two
+      parts are only marginally similar (mean ``w`` below ``log(1 / theta)``) and
+      significantly less similar than the pairs inside them (one-sided exact
+      Mann-Whitney test at level ``alpha``). Two tight groups, or a tight group
+      and a loose hanger-on, then stay apart even when they look alike compared
+      with the background.
 
     Merges run in decreasing order of mean cross-pair similarity until none
     qualifies. There is no number of tasks and no distance threshold in units of
-    the measure: ``theta`` is a ratio to each demonstration's own background.
-    Singletons are reported as ungrouped (``-1``).
+    the measure: ``theta`` is a ratio to each demonstration's own background and
+    ``alpha`` a significance level. Singletons are reported as ungrouped (``-1``).
 
     Parameters
     ----------
@@ -332,6 +339,11 @@ class DefaultGrouping:
         A pair is similar when its distance is below ``theta`` times the typical
         distance of each of its demonstrations to the others (0.5: at least twice
         as close as unrelated demonstrations).
+    alpha : float
+        Level of the test that refuses a merge across a significant gap; 0
+        switches the test off. Small parts cannot reach a small p-value, so the
+        test never splits a group of four that grew one demonstration at a time
+        from a pair (the smallest p-value for 3 pairs against 3 is 0.05).
     min_group_size : int
         Smaller groups are reported as ungrouped.
     framing_complexity : sequence of F numbers or None
@@ -361,6 +373,18 @@ class DefaultGrouping:
     standard error counts as tied. Groups of two cannot be jackknifed and take
     the best framing outright.
 
+    The p-values of the gap test treat the pair similarities as independent,
+    which they are not (pairs share demonstrations); ``alpha`` is therefore a
+    calibrated convention rather than an exact error rate.
+
+    The background (median distance to all others) needs most other
+    demonstrations to be unrelated (two tasks of four demonstrations are enough):
+    a data set holding a single task has no background, and only its closest
+    pair or two come out grouped.
+    Demonstrations that are unlike everything raise the background and make the
+    ``theta`` criterion more lenient; the gap test is what keeps nearby tasks
+    apart then (measured in ``docs/grouping.md``).
+
     The estimator works in a canonical order of the demonstrations (sorted by
     their distance profiles) and has no random component, so it is deterministic
     and a permutation of the input permutes ``labels_`` and nothing else.
@@ -369,10 +393,12 @@ class DefaultGrouping:
     def __init__(
         self,
         theta: float = 0.5,
+        alpha: float = 0.01,
         min_group_size: int = 2,
         framing_complexity: np.ndarray | None = None,
     ) -> None:
         self.theta = theta
+        self.alpha = alpha
         self.min_group_size = min_group_size
         self.framing_complexity = framing_complexity
 
@@ -382,6 +408,8 @@ class DefaultGrouping:
         n_f, n, _ = delta.shape
         if not 0 < self.theta < 1:
             raise InputError(None, "theta", f"must be in (0, 1), got {self.theta}")
+        if not 0 <= self.alpha < 1:
+            raise InputError(None, "alpha", f"must be in [0, 1), got {self.alpha}")
         complexity = self._complexity(n_f)
         order = _canonical_order(delta)
         w = _background_weights(delta[:, order][:, :, order], self.theta)
@@ -414,27 +442,29 @@ class DefaultGrouping:
             raise InputError(None, "framing_complexity", f"needs {n_f} values, got {c.shape}")
         return c
 
-    @staticmethod
-    def _agglomerate(w: np.ndarray) -> list[np.ndarray]:
+    def _agglomerate(self, w: np.ndarray) -> list[np.ndarray]:
         """Average-linkage merging on ``w`` with one framing per cluster."""
         n_f, n, _ = w.shape
         cross = w.copy()  # cross[f, a, b]: sum of w_f over pairs between clusters a and b
         within = np.zeros((n_f, n))  # within[f, a]: sum of w_f over pairs inside a
         size = np.ones(n)
         alive = np.ones(n, dtype=bool)
+        refused = np.eye(n, dtype=bool)
         members: list[list[int]] = [[i] for i in range(n)]
-        pair_ok = ~np.eye(n, dtype=bool)
         while True:
             best_self = within.max(axis=0)
             total = within[:, :, None] + within[:, None, :] + cross
             f_star = total.argmax(axis=0)
             gain = total.max(axis=0) - best_self[:, None] - best_self[None, :]
             link = np.take_along_axis(cross, f_star[None], axis=0)[0] / np.outer(size, size)
-            ok = pair_ok & alive[:, None] & alive[None, :] & (gain > 0) & (link > 0)
+            ok = ~refused & alive[:, None] & alive[None, :] & (gain > 0) & (link > 0)
             if not ok.any():
                 break
             a, b = divmod(int(np.argmax(np.where(ok, link, -np.inf))), n)
             a, b = min(a, b), max(a, b)
+            if self._separated(w[f_star[a, b]], members[a], members[b]):
+                refused[a, b] = refused[b, a] = True
+                continue
             within[:, a] += within[:, b] + cross[:, a, b]
             cross[:, a, :] += cross[:, b, :]
             cross[:, :, a] += cross[:, :, b]
@@ -443,7 +473,42 @@ class DefaultGrouping:
             alive[b] = False
             members[a] += members[b]
             members[b] = []
+            refused[a, :] = refused[:, a] = False
+            refused[a, a] = True
         return [np.array(sorted(members[c])) for c in np.flatnonzero(alive)]
+
+    def _separated(self, w_f: np.ndarray, part_a: list[int], part_b: list[int]) -> bool:
+        """Whether a merge crosses a real gap: refuse it.
+
+        Two conditions, both needed:
+
+        * the pairs across the parts are only marginally similar: their mean
+          ``w`` is below ``log(1 / theta)``, i.e. their geometric-mean distance is
+          above ``theta^2`` times the backgrounds (a second step of the ``theta``
+          scale). Without this condition the test splits large tasks: parts grown
+          by merging the closest pairs first always look tighter inside than
+          across, and with 8 or more demonstrations per task that difference is
+          significant even within one task (docs/grouping.md);
+        * the cross-pair similarities are significantly lower than the
+          within-part ones (one-sided Mann-Whitney test, exact for small parts, at level
+          ``alpha``). With parts this small the test can only reject on strong
+          evidence: a fourth demonstration joining three (3 cross pairs against
+          3) can never be refused at 1%, while one whose 4 similarities to a
+          group of four are all below the group's 6 internal ones is
+          (p = 1/210).
+        """
+        if self.alpha <= 0:
+            return False
+        across = w_f[np.ix_(part_a, part_b)].ravel()
+        if np.mean(across) >= np.log(1.0 / self.theta):
+            return False
+        inside = [w_f[np.ix_(p, p)][np.triu_indices(len(p), 1)] for p in (part_a, part_b)]
+        inside = np.concatenate(inside)
+        if len(inside) == 0:
+            return False
+        # Exact distribution for small parts (where it matters), normal approximation above.
+        p = mannwhitneyu(across, inside, alternative="less", method="auto").pvalue
+        return bool(p < self.alpha)
 
     @staticmethod
     def _framing(w: np.ndarray, members: np.ndarray, complexity: np.ndarray) -> tuple:

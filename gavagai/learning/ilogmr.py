@@ -126,7 +126,7 @@ class ILOGMR(RegressorMixin, BaseEstimator):
         ``"axis"`` (equal-count slices along the neighbourhood's principal axis:
         deterministic, and the natural split of a path segment) or
         ``"kmeans++"`` (seeded by ``random_state``); either is refined by a few
-        k-means rounds, which regroup points by branch where paths cross.
+        k-means rounds.
     clip
         Each output is clipped to the neighbours' range of it widened by this
         fraction of the range on each side; ``None`` disables. A safety net for

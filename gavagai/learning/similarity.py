@@ -39,10 +39,10 @@ CHANCE_LEVEL = float(np.pi**2 / 3.0)
 #: Default speed (paper units per second) below which a velocity has no direction.
 #: Demonstrated speeds are 0.5-2 units/s, so this removes only rest and the slowest
 #: part of starting and stopping. At 20 Hz, position noise of 0.002 units already gives
-#: finite-difference velocities of about 0.04 units/s in random directions; with a
-#: threshold of 0.05 such a noisy last point of one demonstration became the nearest
-#: point for the whole overshoot of another and raised a same-task distance from
-#: 0.03 to 3.45 (docs/grouping.md).
+#: finite-difference velocities of about 0.04 units/s in random directions, and one
+#: such noisy end point of a demonstration can become the nearest point for the whole
+#: overshoot of another. Tasks recovered by Algorithm 1 on synthetic experiment 2
+#: (docs/grouping.md): 1.3 of 7 at 0.02, 2.2 at 0.05, 3.2 at 0.1, 2.9 at 0.2.
 DEFAULT_MIN_SPEED = 0.1
 
 
@@ -86,10 +86,15 @@ def _angles(u: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def _squared_angles(
-    p_query: np.ndarray, u_query: np.ndarray, tree: cKDTree, u_tree: np.ndarray, max_gap
+    p_query: np.ndarray,
+    u_query: np.ndarray,
+    tree: cKDTree,
+    u_tree: np.ndarray,
+    max_gap: float | None,
+    workers: int = 1,
 ) -> np.ndarray:
     """delta_p^2 for each query point against its nearest tree point."""
-    dist, idx = tree.query(p_query)
+    dist, idx = tree.query(p_query, workers=workers)
     delta2 = _angles(u_query, u_tree[idx]) ** 2
     if max_gap is not None:
         delta2 = np.where(dist > max_gap, CHANCE_LEVEL, delta2)
@@ -152,6 +157,7 @@ def similarity_tensor(
     *,
     min_speed: float = DEFAULT_MIN_SPEED,
     max_gap: float | None = None,
+    workers: int = -1,
 ) -> np.ndarray:
     """Distance tensor ``Delta[f, t, k]`` between all pairs of demonstrations.
 
@@ -169,6 +175,9 @@ def similarity_tensor(
         data, see ``docs/grouping.md``).
     min_speed, max_gap : float
         See :func:`directed_distance`.
+    workers : int
+        Threads for the k-d tree queries (scipy's convention, -1 = all cores).
+        The result does not depend on it.
 
     Returns
     -------
@@ -212,7 +221,8 @@ def similarity_tensor(
         for k in range(n_demos):
             column[:] = CHANCE_LEVEL
             if counts[k] > 0 and len(all_p) > 0:
-                delta2 = _squared_angles(all_p, all_u, cKDTree(points[k]), units[k], max_gap)
+                tree = cKDTree(points[k])
+                delta2 = _squared_angles(all_p, all_u, tree, units[k], max_gap, workers)
                 sums = np.bincount(owner, weights=delta2, minlength=n_demos)
                 moving = counts > 0
                 column[moving] = sums[moving] / counts[moving]

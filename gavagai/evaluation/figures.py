@@ -1,0 +1,974 @@
+"""The report's figures, after figures 5-8 and 10 of Cederborg & Oudeyer (2013).
+
+The paper judges its learner largely by looking: the demonstrations of each found
+group drawn in every candidate framing (a task looks coherent only in its own
+framing, figs. 5 and 7), the membership of each demonstration in each group
+(fig. 8), and the reproductions of each task next to what was asked (figs. 6
+and 10). These functions draw the same views from plain arrays so that a run of
+the study can be inspected at a glance, plus three views the paper does not
+have: the policy-distance matrices the grouping works from, the projected speech
+and gesture contexts, and every context dimension against the true task (which
+dimensions could tell which tasks apart).
+
+Every function writes one PNG and returns its path. The file is written to a
+temporary name in the target folder and moved over the target in one
+``os.replace``, so a reader (or a crash) never sees half a figure. Figures are
+built on :class:`matplotlib.figure.Figure` with the Agg canvas and a fixed style
+(matplotlib defaults plus the settings below), so they neither touch nor depend on
+pyplot's global state, and the same inputs give the same bytes (the PNG carries no
+software or date metadata).
+
+Spatial coordinates are paper units in the robot frame (x to the right, y away
+from the robot) unless a panel says it shows another framing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib as mpl
+import matplotlib.style
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
+from matplotlib.collections import LineCollection
+from matplotlib.colors import LogNorm, Normalize, to_rgb
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from gavagai.errors import InputError
+from gavagai.learning.similarity import CHANCE_LEVEL
+
+__all__ = [
+    "UNGROUPED",
+    "affinity_matrix",
+    "context_channels",
+    "gesture_projection",
+    "group_colour",
+    "grouped_demonstrations",
+    "label_colours",
+    "membership_matrix",
+    "reproductions",
+    "speech_projection",
+]
+
+#: Row name of the demonstrations that no group kept (label -1).
+UNGROUPED = "ungrouped"
+
+#: Labels that are not tasks and get fixed neutral colours in every figure.
+_NEUTRAL = {UNGROUPED: (0.45, 0.45, 0.45), "test": (0.0, 0.0, 0.0)}
+_SUCCESS = "#1a7f37"
+_FAILURE = "#c62828"
+_OBJECT = "#e07b00"
+_BACKGROUND = (0.82, 0.82, 0.82)
+
+# Matplotlib's defaults (not the user's matplotlibrc, so that output is the same
+# everywhere) with sizes chosen to stay legible at 100-150 dpi.
+_STYLE = {
+    "font.family": "DejaVu Sans",
+    "font.size": 9.0,
+    "axes.titlesize": 9.0,
+    "axes.labelsize": 8.5,
+    "xtick.labelsize": 7.5,
+    "ytick.labelsize": 7.5,
+    "legend.fontsize": 8.0,
+    "figure.titlesize": 12.0,
+    "figure.titleweight": "bold",
+    "axes.linewidth": 0.8,
+    "image.interpolation": "nearest",
+    "svg.hashsalt": "gavagai",
+}
+_PANEL_IN = 2.3  # side of one spatial panel, inches
+_DEFAULT_DPI = 110
+
+
+# ------------------------------------------------------------------ helpers
+def group_colour(g: int) -> tuple[float, float, float]:
+    """Colour of inferred group ``g`` (tab10, cycling); ``-1`` is the ungrouped grey."""
+    if g < 0:
+        return _NEUTRAL[UNGROUPED]
+    return tuple(mpl.colormaps["tab10"].colors[g % 10])
+
+
+def label_colours(labels: Sequence[str]) -> dict[str, tuple[float, float, float]]:
+    """One colour per distinct label, the same in every figure given the same label set.
+
+    Task labels are sorted and coloured from tab10 (tab20 beyond ten tasks), so
+    task ``a`` is drawn in the same colour in the speech, gesture and context
+    figures; ``"test"`` is black and ``"ungrouped"`` grey.
+    """
+    names = sorted({str(x) for x in labels} - set(_NEUTRAL))
+    cmap = mpl.colormaps["tab10" if len(names) <= 10 else "tab20"]
+    out = {n: tuple(cmap.colors[i % len(cmap.colors)]) for i, n in enumerate(names)}
+    for n in {str(x) for x in labels} & set(_NEUTRAL):
+        out[n] = _NEUTRAL[n]
+    return out
+
+
+def _label_order(colours: Mapping[str, object]) -> list[str]:
+    """Task labels sorted, then the neutral ones (ungrouped, test) last."""
+    return sorted(k for k in colours if k not in _NEUTRAL) + [k for k in _NEUTRAL if k in colours]
+
+
+def _shades(colour, m: int) -> list[tuple[float, float, float]]:
+    """``m`` shades of one colour, darker to lighter, to tell a group's demos apart."""
+    c = np.asarray(to_rgb(colour))
+    out = []
+    for t in np.linspace(-0.35, 0.35, m) if m > 1 else [0.0]:
+        s = c * (1 + t) if t < 0 else c + (1 - c) * t
+        out.append(tuple(np.clip(s, 0, 1)))
+    return out
+
+
+def _eta_squared(values: np.ndarray, labels: np.ndarray) -> float:
+    """Fraction of the variance of ``values`` explained by ``labels`` (one-way ANOVA eta^2).
+
+    ``nan`` when there is nothing to explain (fewer than two labels, or constant values).
+    """
+    ok = np.isfinite(values)
+    values, labels = values[ok], labels[ok]
+    uniq = np.unique(labels)
+    if len(uniq) < 2:
+        return float("nan")
+    total = float(np.sum((values - values.mean()) ** 2))
+    if total <= 1e-12 * max(1.0, float(np.sum(values**2))):
+        return float("nan")
+    between = sum(
+        float(np.sum(labels == u)) * (float(values[labels == u].mean()) - float(values.mean())) ** 2
+        for u in uniq
+    )
+    return between / total
+
+
+def _new_figure(width_in: float, height_in: float) -> Figure:
+    fig = Figure(figsize=(width_in, height_in), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _check_png_path(path, source: str) -> Path:
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise InputError(source, "path", f"figures are written as PNG; got {str(path)!r}")
+    return path
+
+
+def _save(fig: Figure, path: Path, dpi: float) -> Path:
+    """Write ``fig`` to ``path`` atomically: a temporary file beside it, then ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fig.savefig(fh, format="png", dpi=dpi, metadata={"Software": None})
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _style():
+    return matplotlib.style.context(["default", _STYLE])
+
+
+def _array(x, source: str, field: str, ndim: int, cols: int | None = None) -> np.ndarray:
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InputError(source, field, f"not a numeric array ({err})") from None
+    if a.ndim != ndim or (cols is not None and a.shape[-1] != cols):
+        want = f"{ndim}-D" + (f" with {cols} columns" if cols is not None else "")
+        raise InputError(source, field, f"expected a {want} array, got shape {a.shape}")
+    return a
+
+
+def _rows(a: np.ndarray, n: int, source: str, field: str) -> np.ndarray:
+    if len(a) != n:
+        raise InputError(source, field, f"expected {n} rows (one per demonstration), got {len(a)}")
+    return a
+
+
+def _permutation(order, n: int, source: str) -> np.ndarray:
+    order = np.asarray(order)
+    if order.shape != (n,) or not np.issubdtype(order.dtype, np.integer):
+        raise InputError(source, "order", f"expected {n} integer indices, got {order.shape}")
+    if not np.array_equal(np.sort(order), np.arange(n)):
+        raise InputError(source, "order", "must be a permutation of the demonstration indices")
+    return order
+
+
+def _square_limits(points: np.ndarray, margin: float = 0.08) -> tuple[tuple, tuple]:
+    """Limits of a square window around ``points`` (k, 2), so equal-aspect panels match."""
+    pts = points[np.all(np.isfinite(points), axis=1)]
+    if len(pts) == 0:
+        return (-1.0, 1.0), (-1.0, 1.0)
+    lo, hi = pts.min(0), pts.max(0)
+    centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 0.05)
+    half *= 1 + margin
+    return (centre[0] - half, centre[0] + half), (centre[1] - half, centre[1] + half)
+
+
+def _box_limits(points: np.ndarray, margin: float = 0.06) -> tuple[tuple, tuple]:
+    pts = points[np.all(np.isfinite(points), axis=1)]
+    if len(pts) == 0:
+        return (-1.0, 1.0), (-1.0, 1.0)
+    lo, hi = pts.min(0), pts.max(0)
+    pad = np.maximum(hi - lo, 0.1) * margin
+    return (lo[0] - pad[0], hi[0] + pad[0]), (lo[1] - pad[1], hi[1] + pad[1])
+
+
+def _blocks(sorted_labels: Sequence[str]) -> list[tuple[str, int, int]]:
+    """Runs of equal consecutive labels: (label, first index, last index + 1)."""
+    out: list[tuple[str, int, int]] = []
+    for i, lab in enumerate(sorted_labels):
+        if out and out[-1][0] == lab:
+            out[-1] = (lab, out[-1][1], i + 1)
+        else:
+            out.append((lab, i, i + 1))
+    return out
+
+
+def _context_panel(ax, data: np.ndarray, members: np.ndarray, colour, lims, what: str) -> None:
+    """All demonstrations' context in light grey, the group's members in ``colour``."""
+    k = data.shape[1]
+    rest = ~members
+    if k >= 3:
+        ax.scatter(*data[rest, :3].T, s=7, color=_BACKGROUND, depthshade=False)
+        ax.scatter(
+            *data[members, :3].T,
+            s=22,
+            color=colour,
+            edgecolors="k",
+            linewidths=0.4,
+            depthshade=False,
+        )
+        ax.set(xlim=lims[0], ylim=lims[1], zlim=lims[2])
+        ax.view_init(elev=22, azim=-58)
+        # Only the arrangement of the clouds matters here; tick labels on a small 3-D
+        # panel are unreadable and crowd out the points.
+        ax.set_xticklabels([])
+        ax.set_yticklabels([])
+        ax.set_zticklabels([])
+        ax.set_xlabel(f"{what} 1", fontsize=7, labelpad=-12)
+        ax.set_ylabel(f"{what} 2", fontsize=7, labelpad=-12)
+        ax.set_zlabel(f"{what} 3", fontsize=7, labelpad=-12)
+        return
+    x = data[:, 0]
+    y = data[:, 1] if k == 2 else np.zeros(len(data))
+    ax.scatter(x[rest], y[rest], s=9, color=_BACKGROUND)
+    ax.scatter(x[members], y[members], s=24, color=colour, edgecolors="k", linewidths=0.4)
+    ax.set_xlim(lims[0])
+    ax.set_ylim(lims[1] if k == 2 else (-1, 1))
+    ax.set_xlabel(f"{what} 1", fontsize=7)
+    if k == 2:
+        ax.set_ylabel(f"{what} 2", fontsize=7)
+    else:
+        ax.set_yticks([])
+
+
+def _context_limits(data: np.ndarray) -> list[tuple[float, float]]:
+    out = []
+    for j in range(min(3, data.shape[1])):
+        lo, hi = float(np.nanmin(data[:, j])), float(np.nanmax(data[:, j]))
+        pad = max(hi - lo, 1e-9) * 0.08
+        out.append((lo - pad, hi + pad))
+    return out
+
+
+# ------------------------------------------------------------------ figure 5 / 7
+def grouped_demonstrations(
+    path: str | os.PathLike,
+    *,
+    framed: Mapping[str, Sequence[np.ndarray]],
+    labels: np.ndarray,
+    group_framings: Sequence[str | None],
+    group_names: Sequence[str],
+    objects: np.ndarray,
+    speech: np.ndarray,
+    starts: np.ndarray | None = None,
+    gestures: np.ndarray | None = None,
+    title: str = "",
+    dpi: float = _DEFAULT_DPI,
+) -> Path:
+    """The found groups, each drawn in every candidate framing, with their contexts (fig. 5/7).
+
+    A task's demonstrations look like one policy only in the framing the task is
+    defined in; drawing every group in every framing shows at a glance whether the
+    grouping put the right demonstrations together and whether the starred framing
+    (the one the learner chose) is the one in which they look alike. The context
+    columns show what the learner has to trigger each group from.
+
+    Parameters
+    ----------
+    path : path ending in ``.png``
+    framed : mapping framing name -> N arrays (T_n, d)
+        ``framed[f][n]`` is demonstration ``n``'s hand path in framing ``f``; one
+        column per key, in order. For ``d > 2`` (e.g. ``"robot+object"``) the first
+        two columns are drawn and the column title says so.
+    labels : (N,) int
+        Inferred group of each demonstration, ``-1`` for none (drawn as a last
+        "ungrouped" row).
+    group_framings : G framing names (or None)
+        The framing the learner chose for each group: starred, with a thick frame.
+    group_names : G str
+        Row labels, e.g. ``"group 0 (true: a)"``. Groups with no demonstration are
+        left out and listed in the figure title.
+    objects : (N, 2)
+        Object position at the start of each demonstration, robot frame.
+    speech : (N, k)
+        Projected speech context; the first three components are drawn in 3-D
+        (first two in 2-D when ``k < 3``).
+    starts : (N, 2), optional
+        Hand start of each demonstration, drawn as triangles in the position column.
+    gestures : (N, k), optional
+        Projected gesture context: an extra column when given.
+    title : str
+    dpi : float
+
+    Returns
+    -------
+    Path of the written PNG.
+    """
+    src = "grouped_demonstrations"
+    path = _check_png_path(path, src)
+    if not isinstance(framed, Mapping) or len(framed) == 0:
+        raise InputError(src, "framed", "need a mapping with at least one framing")
+    labels = np.asarray(labels)
+    if labels.ndim != 1 or not np.issubdtype(labels.dtype, np.integer):
+        raise InputError(src, "labels", f"expected a 1-D integer array, got {labels.shape}")
+    n = len(labels)
+    n_groups = len(group_names)
+    if len(group_framings) != n_groups:
+        raise InputError(src, "group_framings", f"expected {n_groups} (one per group name)")
+    if n and (labels.min() < -1 or labels.max() >= n_groups):
+        raise InputError(src, "labels", f"values must lie in -1..{n_groups - 1}")
+    paths: dict[str, list[np.ndarray]] = {}
+    dims: dict[str, int] = {}
+    for f, demos in framed.items():
+        if len(demos) != n:
+            raise InputError(
+                src, f"framed[{f!r}]", f"expected {n} demonstrations, got {len(demos)}"
+            )
+        arrs = [_array(d, src, f"framed[{f!r}][{i}]", 2) for i, d in enumerate(demos)]
+        for i, a in enumerate(arrs):
+            if a.shape[1] < 2:
+                raise InputError(src, f"framed[{f!r}][{i}]", "need at least 2 columns")
+        paths[f] = [a[:, :2] for a in arrs]
+        dims[f] = max((a.shape[1] for a in arrs), default=2)
+    for g, f in enumerate(group_framings):
+        if f is not None and f not in framed:
+            raise InputError(src, f"group_framings[{g}]", f"{f!r} is not one of {list(framed)}")
+    objects = _rows(_array(objects, src, "objects", 2, 2), n, src, "objects")
+    speech = _rows(_array(speech, src, "speech", 2), n, src, "speech")
+    if starts is not None:
+        starts = _rows(_array(starts, src, "starts", 2, 2), n, src, "starts")
+    if gestures is not None:
+        gestures = _rows(_array(gestures, src, "gestures", 2), n, src, "gestures")
+
+    rows = [g for g in range(n_groups) if np.any(labels == g)]
+    empty = [g for g in range(n_groups) if g not in rows]
+    if np.any(labels == -1):
+        rows.append(-1)
+    if not rows:
+        raise InputError(src, "labels", "no demonstrations to draw")
+
+    framing_names = list(framed)
+    contexts: list[tuple[str, np.ndarray]] = [("speech", speech)]
+    contexts.append(("positions", objects))
+    if gestures is not None:
+        contexts.append(("gesture", gestures))
+    n_cols = len(framing_names) + len(contexts)
+    width = _PANEL_IN * n_cols + 0.6
+    height = _PANEL_IN * len(rows) + 0.7
+
+    lims = {
+        f: _square_limits(np.concatenate([p for p in paths[f] if len(p)] or [np.zeros((0, 2))]))
+        for f in framing_names
+    }
+    pos_points = objects if starts is None else np.concatenate([objects, starts])
+    pos_lims = _square_limits(pos_points)
+    ctx_lims = {name: _context_limits(data) for name, data in contexts if name != "positions"}
+
+    with _style():
+        fig = _new_figure(width, height)
+        axes = np.empty((len(rows), n_cols), dtype=object)
+        for r in range(len(rows)):
+            for c in range(n_cols):
+                is_3d = c >= len(framing_names) and (
+                    contexts[c - len(framing_names)][0] != "positions"
+                    and contexts[c - len(framing_names)][1].shape[1] >= 3
+                )
+                axes[r, c] = fig.add_subplot(
+                    len(rows), n_cols, r * n_cols + c + 1, projection="3d" if is_3d else None
+                )
+        for r, g in enumerate(rows):
+            members = labels == g
+            idx = np.flatnonzero(members)
+            colour = group_colour(g)
+            shades = _shades(colour, len(idx))
+            chosen = group_framings[g] if g >= 0 else None
+            for c, f in enumerate(framing_names):
+                ax = axes[r, c]
+                for shade, i in zip(shades, idx, strict=True):
+                    p = paths[f][i]
+                    if len(p) == 0:
+                        continue
+                    ax.plot(p[:, 0], p[:, 1], color=shade, lw=1.2)
+                    ax.plot(p[0, 0], p[0, 1], "o", color=shade, ms=3.5, mec="k", mew=0.4)
+                ax.set_xlim(lims[f][0])
+                ax.set_ylim(lims[f][1])
+                ax.set_aspect("equal", adjustable="box")
+                name = f
+                if r == 0 and dims[f] > 2:
+                    name = f"{f}\n(dims 1-2 of {dims[f]})"
+                if f == chosen:
+                    ax.set_title("★ " + name, color=colour, fontweight="bold")
+                    for spine in ax.spines.values():
+                        spine.set_linewidth(2.6)
+                        spine.set_edgecolor(colour)
+                else:
+                    ax.set_title(name, color="0.25")
+                if c == 0:
+                    label = UNGROUPED if g < 0 else str(group_names[g])
+                    ax.set_ylabel(
+                        f"{label}\n({len(idx)} demos)",
+                        fontsize=9.5,
+                        fontweight="bold",
+                        color=colour,
+                    )
+                if r == len(rows) - 1:
+                    ax.set_xlabel("x (paper units)")
+            for k, (name, data) in enumerate(contexts):
+                ax = axes[r, len(framing_names) + k]
+                if name == "positions":
+                    rest = ~members
+                    ax.scatter(*objects[rest].T, s=12, color=_BACKGROUND)
+                    ax.scatter(
+                        *objects[members].T,
+                        s=30,
+                        color=colour,
+                        edgecolors="k",
+                        linewidths=0.4,
+                        label="object",
+                    )
+                    if starts is not None:
+                        ax.scatter(*starts[rest].T, s=12, marker="^", color=_BACKGROUND)
+                        ax.scatter(
+                            *starts[members].T,
+                            s=30,
+                            marker="^",
+                            color=colour,
+                            edgecolors="k",
+                            linewidths=0.4,
+                            label="hand start",
+                        )
+                    ax.set_xlim(pos_lims[0])
+                    ax.set_ylim(pos_lims[1])
+                    ax.set_aspect("equal", adjustable="box")
+                    what = "object ● / hand start ▲" if starts is not None else "object position"
+                    ax.set_title(what + ("\n(robot frame)" if r == 0 else ""), color="0.25")
+                    if r == len(rows) - 1:
+                        ax.set_xlabel("x (paper units)")
+                else:
+                    _context_panel(ax, data, members, colour, ctx_lims[name], name)
+                    ax.set_title(
+                        f"{name} context"
+                        + (f"\n(first {min(3, data.shape[1])} comp.)" if r == 0 else ""),
+                        color="0.25",
+                    )
+        head = title or "Demonstrations grouped by the learner"
+        sub = "each group in every framing; ★ = framing chosen for the group; ● = start"
+        if empty:
+            sub += f"; empty groups not shown: {', '.join(str(g) for g in empty)}"
+        fig.suptitle(f"{head}\n{sub}", fontsize=11)
+        return _save(fig, path, dpi)
+
+
+# ------------------------------------------------------------------ figure 8
+def membership_matrix(
+    path: str | os.PathLike,
+    memberships: np.ndarray,
+    order: np.ndarray,
+    labels_true: Sequence[str],
+    title: str = "",
+    dpi: float = _DEFAULT_DPI,
+) -> Path:
+    """Membership of every demonstration in every group as a heat map (fig. 8).
+
+    With the demonstrations sorted by true task, a correct grouping shows as one
+    bright block per task in its own row; a task split over groups, or a task
+    whose demonstrations no group holds (the paper's task 7), stands out.
+
+    Parameters
+    ----------
+    path : path ending in ``.png``
+    memberships : (G, N) in [0, 1]
+        ``memberships[m, t]``: membership of demonstration ``t`` in group ``m``
+        (the paper's algorithm has one candidate group per demonstration, G = N).
+    order : (N,) int
+        Permutation giving the left-to-right order of the demonstrations (e.g. a
+        stable sort by true task).
+    labels_true : N str
+        True task of each demonstration, in the original order.
+    """
+    src = "membership_matrix"
+    path = _check_png_path(path, src)
+    m = _array(memberships, src, "memberships", 2)
+    n_groups, n = m.shape
+    if len(labels_true) != n:
+        raise InputError(src, "labels_true", f"expected {n} labels (one per column)")
+    order = _permutation(order, n, src)
+    sorted_labels = [str(labels_true[i]) for i in order]
+    colours = label_colours(sorted_labels)
+    blocks = _blocks(sorted_labels)
+
+    width = float(np.clip(0.24 * n + 2.8, 6.0, 18.0))
+    height = float(np.clip(0.24 * n_groups + 2.0, 3.2, 12.0))
+    with _style():
+        fig = _new_figure(width, height)
+        ax = fig.add_subplot()
+        im = ax.imshow(
+            m[:, order], aspect="auto", cmap="Blues", vmin=0.0, vmax=1.0, interpolation="nearest"
+        )
+        for _, lo, _hi in blocks[1:]:
+            ax.axvline(lo - 0.5, color="0.3", lw=1.0)
+        ax.set_xticks(np.arange(n))
+        ax.set_xticklabels([str(i) for i in order], fontsize=6.5, rotation=90 if n > 20 else 0)
+        ax.set_xlabel("demonstration (index; sorted by true task)")
+        ax.set_yticks(np.arange(n_groups))
+        ax.set_yticklabels(
+            [f"g{g}" for g in range(n_groups)], fontsize=6.5 if n_groups > 20 else 7.5
+        )
+        for g, tick in enumerate(ax.get_yticklabels()):
+            if m[g].max() < 0.5:
+                tick.set_color("0.65")  # no demonstration has this group as a likely home
+        ax.set_ylabel("group (grey: no membership ≥ 0.5)")
+        top = ax.secondary_xaxis("top")
+        top.set_xticks([(lo + hi - 1) / 2 for _, lo, hi in blocks])
+        top.set_xticklabels([lab for lab, _, _ in blocks], fontweight="bold")
+        for tick, (lab, _, _) in zip(top.get_xticklabels(), blocks, strict=True):
+            tick.set_color(colours[lab])
+        top.set_xlabel("true task")
+        bar = fig.colorbar(im, ax=ax, shrink=0.9, pad=0.01)
+        bar.set_label("membership")
+        fig.suptitle(title or "Group membership of each demonstration")
+        return _save(fig, path, dpi)
+
+
+# ------------------------------------------------------------------ distances
+def affinity_matrix(
+    path: str | os.PathLike,
+    delta: np.ndarray,
+    framings: Sequence[str],
+    order: np.ndarray,
+    labels_true: Sequence[str],
+    title: str = "",
+    dpi: float = _DEFAULT_DPI,
+) -> Path:
+    """Policy distance between every pair of demonstrations, one heat map per framing.
+
+    This is what the grouping sees: a task defined in framing ``f`` should be a
+    bright (low-distance) block on the diagonal of ``f``'s map and look like
+    chance elsewhere. All maps share one logarithmic colour scale, so framings can
+    be compared; the chance level ``pi^2/3`` is marked on the colour bar and each
+    panel's title gives the median distance within and between true tasks.
+    Zero and non-finite entries (the diagonal) are drawn light grey.
+
+    Parameters
+    ----------
+    delta : (F, N, N)
+        Policy distance, e.g. :func:`gavagai.learning.similarity.similarity_tensor`.
+    framings : F str
+    order : (N,) int
+        Permutation of the demonstrations for both axes.
+    labels_true : N str
+    """
+    src = "affinity_matrix"
+    path = _check_png_path(path, src)
+    d = _array(delta, src, "delta", 3)
+    n_f, n, n2 = d.shape
+    if n != n2:
+        raise InputError(src, "delta", f"last two axes must be equal, got {d.shape}")
+    if len(framings) != n_f:
+        raise InputError(src, "framings", f"expected {n_f} names (one per slice of delta)")
+    if len(labels_true) != n:
+        raise InputError(src, "labels_true", f"expected {n} labels")
+    order = _permutation(order, n, src)
+    d = d[:, order][:, :, order]
+    sorted_labels = np.array([str(labels_true[i]) for i in order])
+    colours = label_colours(list(sorted_labels))
+    blocks = _blocks(list(sorted_labels))
+    good = np.isfinite(d) & (d > 0)
+    if good.any():
+        vmax = float(d[good].max())
+        vmin = max(float(d[good].min()), vmax * 1e-6)
+        if vmin >= vmax:
+            vmin = vmax / 10
+    else:
+        vmin, vmax = 1e-3, 1.0
+    norm = LogNorm(vmin=vmin, vmax=vmax)
+    cmap = mpl.colormaps["viridis_r"].with_extremes(bad=(0.9, 0.9, 0.9))
+    same = sorted_labels[:, None] == sorted_labels[None, :]
+    off_diag = ~np.eye(n, dtype=bool)
+
+    n_cols = min(n_f, 3)
+    n_rows = -(-n_f // n_cols)
+    side = float(np.clip(0.09 * n + 2.2, 3.0, 5.0))
+    with _style():
+        fig = _new_figure(side * n_cols + 1.2, side * n_rows + 0.7)
+        axes = [fig.add_subplot(n_rows, n_cols, i + 1) for i in range(n_f)]
+        for f, ax in enumerate(axes):
+            shown = np.ma.masked_where(~good[f], d[f])
+            im = ax.imshow(shown, cmap=cmap, norm=norm, interpolation="nearest")
+            for _, lo, _hi in blocks[1:]:
+                ax.axvline(lo - 0.5, color="w", lw=0.8)
+                ax.axhline(lo - 0.5, color="w", lw=0.8)
+            centres = [(lo + hi - 1) / 2 for _, lo, hi in blocks]
+            ax.set_xticks(centres)
+            ax.set_xticklabels([lab for lab, _, _ in blocks], fontweight="bold")
+            ax.set_yticks(centres)
+            ax.set_yticklabels([lab for lab, _, _ in blocks], fontweight="bold")
+            for tick in [*ax.get_xticklabels(), *ax.get_yticklabels()]:
+                tick.set_color(colours[tick.get_text()])
+            within = d[f][same & off_diag & np.isfinite(d[f])]
+            between = d[f][~same & np.isfinite(d[f])]
+
+            def _med(a):
+                return f"{np.median(a):.2g}" if len(a) else "–"
+
+            ax.set_title(
+                f"{framings[f]}\nmedian Δ within task {_med(within)}, between {_med(between)}"
+            )
+            ax.set_xlabel("demonstration (by true task)")
+            ax.set_ylabel("demonstration (by true task)")
+        bar = fig.colorbar(im, ax=axes, shrink=0.85, pad=0.02)
+        bar.set_label("policy distance Δ (rad², log scale; bright = similar)")
+        if vmin <= CHANCE_LEVEL <= vmax:
+            bar.ax.axhline(CHANCE_LEVEL, color="r", lw=1.2)
+            bar.ax.text(
+                1.6,
+                CHANCE_LEVEL,
+                "chance",
+                color="r",
+                fontsize=7,
+                transform=bar.ax.get_yaxis_transform(),
+                va="center",
+            )
+        fig.suptitle(title or "Policy distance between demonstrations, per framing")
+        return _save(fig, path, dpi)
+
+
+# ------------------------------------------------------------------ figure 6 / 10
+_RUN_KEYS = ("task", "hand", "object0", "object_final", "start", "selected", "framing", "success")
+
+
+def reproductions(
+    path: str | os.PathLike,
+    runs: Sequence[Mapping],
+    *,
+    task_order: Sequence[str],
+    title: str = "",
+    dpi: float = _DEFAULT_DPI,
+) -> Path:
+    """The learner's responses to the test contexts, one row per task (figs. 6 and 10).
+
+    Each panel is one test: the hand path coloured by time (so the direction of a
+    circle or a figure's end shows), the hand start, the object before (filled)
+    and after (hollow, if it moved) and, faint and dashed, the figure the task asks
+    for. The title says which group the learner selected, the framing it drove in
+    and whether the reproduction succeeded (green ✓ / red ✗). All panels share one
+    robot-frame window, so positions can be compared across panels.
+
+    Parameters
+    ----------
+    runs : sequence of dicts
+        Keys ``task``, ``hand`` (T, 2), ``object0`` (2,), ``object_final`` (2,),
+        ``start`` (2,), ``selected`` (str), ``framing`` (str), ``success`` (bool)
+        and optionally ``ghost`` (M, 2): the nominal figure in the robot frame.
+    task_order : str
+        Row order; every run's task must be listed. A listed task without runs gets
+        an empty row that says so.
+    """
+    src = "reproductions"
+    path = _check_png_path(path, src)
+    task_order = [str(t) for t in task_order]
+    if not task_order:
+        raise InputError(src, "task_order", "no tasks")
+    parsed = []
+    for i, run in enumerate(runs):
+        missing = [k for k in _RUN_KEYS if k not in run]
+        if missing:
+            raise InputError(src, f"runs[{i}]", f"missing keys {missing}")
+        task = str(run["task"])
+        if task not in task_order:
+            raise InputError(src, f"runs[{i}].task", f"{task!r} is not in task_order")
+        ghost = run.get("ghost")
+        parsed.append(
+            {
+                "task": task,
+                "hand": _array(run["hand"], src, f"runs[{i}].hand", 2, 2),
+                "object0": _array(run["object0"], src, f"runs[{i}].object0", 1, 2),
+                "object_final": _array(run["object_final"], src, f"runs[{i}].object_final", 1, 2),
+                "start": _array(run["start"], src, f"runs[{i}].start", 1, 2),
+                "ghost": None if ghost is None else _array(ghost, src, f"runs[{i}].ghost", 2, 2),
+                "selected": str(run["selected"]),
+                "framing": str(run["framing"]),
+                "success": bool(run["success"]),
+            }
+        )
+    by_task = {t: [r for r in parsed if r["task"] == t] for t in task_order}
+    n_cols = max(1, max(len(v) for v in by_task.values()))
+    n_rows = len(task_order)
+    pts = [np.zeros((0, 2))]
+    for r in parsed:
+        pts += [r["hand"], r["object0"][None], r["object_final"][None], r["start"][None]]
+        if r["ghost"] is not None:
+            pts.append(r["ghost"])
+    xlim, ylim = _box_limits(np.concatenate(pts))
+    aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
+    panel_w = _PANEL_IN
+    panel_h = float(np.clip(panel_w * aspect, 1.2, 3.5)) + 0.3
+    time_norm = Normalize(0.0, 1.0)
+    time_cmap = mpl.colormaps["viridis"]
+
+    with _style():
+        fig = _new_figure(panel_w * n_cols + 1.6, panel_h * n_rows + 1.3)
+        axes = np.array(
+            [
+                [fig.add_subplot(n_rows, n_cols, r * n_cols + c + 1) for c in range(n_cols)]
+                for r in range(n_rows)
+            ]
+        )
+        for row, task in enumerate(task_order):
+            tests = by_task[task]
+            n_ok = sum(r["success"] for r in tests)
+            for col in range(n_cols):
+                ax = axes[row, col]
+                ax.set_xlim(xlim)
+                ax.set_ylim(ylim)
+                ax.set_aspect("equal", adjustable="box")
+                if col == 0:
+                    summary = f"{n_ok}/{len(tests)} ✓" if tests else "no test"
+                    ax.set_ylabel(f"task {task}\n({summary})", fontsize=9.5, fontweight="bold")
+                if row == n_rows - 1:
+                    ax.set_xlabel("x (paper units)")
+                if col >= len(tests):
+                    if col == 0:
+                        ax.text(
+                            0.5,
+                            0.5,
+                            "no test run",
+                            transform=ax.transAxes,
+                            ha="center",
+                            va="center",
+                            color="0.5",
+                        )
+                        ax.set_xticks([])
+                        ax.set_yticks([])
+                    else:
+                        ax.set_axis_off()
+                    continue
+                r = tests[col]
+                if r["ghost"] is not None:
+                    ax.plot(*r["ghost"].T, "--", color="0.55", lw=1.3, zorder=1)
+                hand = r["hand"]
+                if len(hand) >= 2:
+                    seg = np.stack([hand[:-1], hand[1:]], axis=1)
+                    t = np.linspace(0.0, 1.0, len(seg))
+                    lc = LineCollection(
+                        seg, cmap=time_cmap, norm=time_norm, linewidths=1.6, zorder=3
+                    )
+                    lc.set_array(t)
+                    ax.add_collection(lc)
+                o0, o1 = r["object0"], r["object_final"]
+                ax.plot(*o0, "o", ms=9, color=_OBJECT, mec="k", mew=0.6, zorder=2)
+                if np.linalg.norm(o1 - o0) > 0.02:
+                    ax.plot([o0[0], o1[0]], [o0[1], o1[1]], ":", color=_OBJECT, lw=1.0, zorder=2)
+                    ax.plot(*o1, "o", ms=9, mfc="none", mec=_OBJECT, mew=1.6, zorder=2)
+                ax.plot(*r["start"], "^", ms=7, color="k", zorder=4)
+                mark = "✓" if r["success"] else "✗"
+                ax.set_title(
+                    f"{mark} {r['selected']}\nframing: {r['framing']}",
+                    color=_SUCCESS if r["success"] else _FAILURE,
+                    fontweight="bold",
+                    fontsize=8.5,
+                )
+        fig.colorbar(
+            ScalarMappable(norm=time_norm, cmap=time_cmap),
+            ax=axes.ravel().tolist(),
+            shrink=0.5,
+            pad=0.01,
+            label="time (start → end)",
+        )
+        handles = [
+            Line2D([], [], marker="^", ls="", color="k", ms=7, label="hand start"),
+            Line2D([], [], marker="o", ls="", color=_OBJECT, mec="k", ms=9, label="object (start)"),
+            Line2D(
+                [],
+                [],
+                marker="o",
+                ls="",
+                mfc="none",
+                mec=_OBJECT,
+                mew=1.6,
+                ms=9,
+                label="object (end, if moved)",
+            ),
+            Line2D([], [], ls="--", color="0.6", label="figure asked for"),
+        ]
+        fig.legend(handles=handles, loc="outside lower center", ncols=4, frameon=False)
+        fig.suptitle(title or "Reproductions in the test phase (robot frame)")
+        return _save(fig, path, dpi)
+
+
+# ------------------------------------------------------------------ context views
+def _projection(path, data, labels, title, what: str, dpi: float) -> Path:
+    src = f"{what}_projection"
+    path = _check_png_path(path, src)
+    data = _array(data, src, what, 2)
+    if len(labels) != len(data):
+        raise InputError(src, "labels", f"expected {len(data)} labels (one per row)")
+    if data.shape[1] == 0:
+        raise InputError(src, what, "no components")
+    labels = np.array([str(x) for x in labels])
+    colours = label_colours(list(labels))
+    k = data.shape[1]
+    with _style():
+        fig = _new_figure(6.4, 5.2)
+        ax = fig.add_subplot(projection="3d" if k >= 3 else None)
+        for lab in _label_order(colours):
+            sel = labels == lab
+            style = (
+                {"marker": "x", "s": 40, "linewidths": 1.2}
+                if lab == "test"
+                else {"marker": "o", "s": 36, "edgecolors": "k", "linewidths": 0.4}
+            )
+            cols = [data[sel, j] for j in range(min(k, 3))]
+            if k == 1:
+                cols.append(np.zeros(sel.sum()))
+            if k >= 3:
+                style["depthshade"] = False
+            ax.scatter(*cols, color=colours[lab], label=f"{lab} ({int(sel.sum())})", **style)
+        ax.set_xlabel(f"{what} 1")
+        if k >= 2:
+            ax.set_ylabel(f"{what} 2")
+        else:
+            ax.set_yticks([])
+        if k >= 3:
+            ax.set_zlabel(f"{what} 3")
+            ax.view_init(elev=22, azim=-58)
+        ax.legend(title="label (n)", loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
+        shown = f"first {min(k, 3)} of {k} components"
+        fig.suptitle((title or f"Perceived {what} contexts") + f"\n({shown})")
+        return _save(fig, path, dpi)
+
+
+def speech_projection(
+    path: str | os.PathLike,
+    speech: np.ndarray,
+    labels: Sequence[str],
+    title: str = "",
+    dpi: float = _DEFAULT_DPI,
+) -> Path:
+    """Projected speech contexts, coloured by label: do the task words form clusters?
+
+    ``speech`` is (n, k); the first three components are drawn in 3-D (fewer in
+    2-D). ``labels`` are true task names or ``"test"`` (black crosses).
+    """
+    return _projection(path, speech, labels, title, "speech", dpi)
+
+
+def gesture_projection(
+    path: str | os.PathLike,
+    gestures: np.ndarray,
+    labels: Sequence[str],
+    title: str = "",
+    dpi: float = _DEFAULT_DPI,
+) -> Path:
+    """Projected gesture contexts, coloured by label; as :func:`speech_projection`."""
+    return _projection(path, gestures, labels, title, "gesture", dpi)
+
+
+def context_channels(
+    path: str | os.PathLike,
+    contexts: np.ndarray,
+    names: Sequence[str],
+    labels: Sequence[str],
+    title: str = "",
+    dpi: float = _DEFAULT_DPI,
+) -> Path:
+    """Every context dimension against the label, one strip plot per dimension.
+
+    Shows which channels (object position, speech or gesture component, hand
+    start) tell which tasks apart, i.e. what a group's context model could key on.
+    Each panel title gives eta^2, the fraction of the dimension's variance that the
+    task labels explain (one-way ANOVA; ``"test"`` points are left out of it):
+    near 1, the dimension alone separates the tasks; near 0, it carries nothing
+    about them.
+
+    Parameters
+    ----------
+    contexts : (n, D)
+    names : D str, e.g. ``"object.x"``, ``"speech.3"``
+    labels : n str, true task names or ``"test"``
+    """
+    src = "context_channels"
+    path = _check_png_path(path, src)
+    x = _array(contexts, src, "contexts", 2)
+    n, n_dims = x.shape
+    if n_dims == 0:
+        raise InputError(src, "contexts", "no dimensions")
+    if len(names) != n_dims:
+        raise InputError(src, "names", f"expected {n_dims} names (one per column)")
+    if len(labels) != n:
+        raise InputError(src, "labels", f"expected {n} labels (one per row)")
+    labels = np.array([str(v) for v in labels])
+    colours = label_colours(list(labels))
+    cats = _label_order(colours)
+    rng = np.random.default_rng(0)
+    jitter = rng.uniform(-0.22, 0.22, n)
+    pos = np.array([cats.index(v) for v in labels]) + jitter
+    tasks = labels != "test"
+    n_cols = min(n_dims, 6)
+    n_rows = -(-n_dims // n_cols)
+    panel_w = float(np.clip(0.32 * len(cats) + 1.0, 1.9, 3.2))
+    with _style():
+        fig = _new_figure(panel_w * n_cols + 0.4, 2.1 * n_rows + 0.9)
+        for j in range(n_dims):
+            ax = fig.add_subplot(n_rows, n_cols, j + 1)
+            for ci, lab in enumerate(cats):
+                sel = labels == lab
+                marker = "x" if lab == "test" else "o"
+                ax.scatter(
+                    pos[sel],
+                    x[sel, j],
+                    s=14,
+                    marker=marker,
+                    color=colours[lab],
+                    linewidths=0.9 if lab == "test" else 0.3,
+                    edgecolors=None if lab == "test" else "k",
+                )
+                ax.axvline(ci, color="0.93", lw=6, zorder=0)
+            eta = _eta_squared(x[tasks, j], labels[tasks])
+            eta_s = "–" if not np.isfinite(eta) else f"{eta:.2f}"
+            ax.set_title(
+                f"{names[j]}   η² = {eta_s}",
+                fontweight="bold" if np.isfinite(eta) and eta >= 0.5 else "normal",
+            )
+            ax.set_xticks(np.arange(len(cats)))
+            ax.set_xticklabels(cats, rotation=45 if len(cats) > 5 else 0, fontsize=7)
+            for tick, lab in zip(ax.get_xticklabels(), cats, strict=True):
+                tick.set_color(colours[lab])
+            ax.set_xlim(-0.6, len(cats) - 0.4)
+        head = title or "Context dimensions by task"
+        fig.suptitle(
+            f"{head}\nη²: share of a dimension's variance explained by the task (bold: ≥ 0.5)",
+            fontsize=11,
+        )
+        return _save(fig, path, dpi)

@@ -1,0 +1,93 @@
+"""The generalised context: one fixed-length vector per episode.
+
+The learner perceives the object's position, the hand's start, the sound the
+microphone heard and (when the experiment has gestures) the gesture, and turns
+them into one vector: positions as they are, the sound through MFCC + DTW to
+speech prototypes, the gesture through DTW to gesture prototypes. It is *not*
+told which part is linguistic: downstream code sees only a matrix, and the
+column names exist for the report's figures.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from gavagai.perception.audio import mfcc
+from gavagai.perception.projector import PrototypeProjector, gesture_features
+
+
+class ContextEncoder:
+    """Fit prototypes on independent episodes; map episodes to context vectors.
+
+    Parameters
+    ----------
+    n_speech_prototypes : int
+        Dimension of the speech projection (the paper: 3).
+    n_gesture_prototypes : int
+        Dimension of the gesture projection (the paper: 3).
+    random_state : int or None
+        Seeds the prototype search and the "no gesture" points.
+    """
+
+    def __init__(
+        self, n_speech_prototypes: int = 3, n_gesture_prototypes: int = 3, random_state=None
+    ) -> None:
+        self.n_speech_prototypes = n_speech_prototypes
+        self.n_gesture_prototypes = n_gesture_prototypes
+        self.random_state = random_state
+
+    def fit(
+        self,
+        speech_episode: Sequence[np.ndarray],
+        sample_rate: int,
+        gesture_episode: Sequence[np.ndarray] | None = None,
+    ) -> ContextEncoder:
+        self.speech_ = PrototypeProjector(self.n_speech_prototypes, random_state=self.random_state)
+        self.speech_.fit([mfcc(w, sample_rate) for w in speech_episode])
+        self.gesture_ = None
+        if gesture_episode:
+            self.gesture_ = PrototypeProjector(
+                self.n_gesture_prototypes, random_state=self.random_state
+            ).fit([gesture_features(g) for g in gesture_episode])
+        names = ["object.x", "object.y", "start.x", "start.y"]
+        names += [f"speech.{i}" for i in range(self.n_speech_prototypes)]
+        if self.gesture_ is not None:
+            names += [f"gesture.{i}" for i in range(self.n_gesture_prototypes)]
+        self.names_ = names
+        return self
+
+    def transform(self, episodes, sample_rate: int | None = None) -> np.ndarray:
+        """Context vectors (n, D) of ``episodes`` (objects with object/start/audio/gesture)."""
+        rows = []
+        sounds = [mfcc(ep.audio, sample_rate or ep.sample_rate) for ep in episodes]
+        speech = self.speech_.transform(sounds)
+        gest = None
+        if self.gesture_ is not None:
+            gest = np.empty((len(episodes), self.n_gesture_prototypes))
+            made = [i for i, ep in enumerate(episodes) if ep.gesture is not None]
+            if made:
+                gest[made] = self.gesture_.transform(
+                    [gesture_features(episodes[i].gesture) for i in made]
+                )
+            for i, ep in enumerate(episodes):
+                if ep.gesture is None:
+                    gest[i] = self.no_gesture(ep.id)
+        for i, ep in enumerate(episodes):
+            parts = [np.asarray(ep.object, float), np.asarray(ep.start, float), speech[i]]
+            if gest is not None:
+                parts.append(gest[i])
+            rows.append(np.concatenate(parts))
+        return np.asarray(rows)
+
+    def no_gesture(self, episode_id: str) -> np.ndarray:
+        """A random point of the gesture space when the teacher makes no gesture.
+
+        Drawn uniformly in the unit cube (the kernel's range), as the paper does
+        ("a random point in this 3D manifold"); seeded by the encoder's seed and
+        the episode id so that it does not depend on episode order.
+        """
+        key = [int.from_bytes(episode_id.encode(), "little") % (2**32)]
+        rng = np.random.default_rng(np.random.SeedSequence([self.random_state or 0, 7, *key]))
+        return rng.uniform(0.0, 1.0, self.n_gesture_prototypes)

@@ -1,0 +1,126 @@
+"""The teacher: demonstrations and test contexts drawn from an experiment spec.
+
+For every task the teacher draws ``demos_per_task`` demonstration contexts and
+``tests_per_task`` test contexts from the task's regions, says its word (or
+stays silent, and the room's noise is recorded), makes its gesture (if any), and
+for a demonstration guides the learner's hand along a human-like response path.
+Demonstrations and tests are each shuffled so that no order gives the tasks away.
+
+Every random choice comes from the experiment's seed through
+``numpy.random.SeedSequence``: one child stream per (role, task, index), so
+changing one task's spec does not change another task's episodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gavagai.teacher import responses, speech
+from gavagai.teacher.spec import ExperimentSpec, Task
+
+#: Streams of the seed sequence (the spawn key of each child).
+_ROLE_KEY = {"demo": 0, "test": 1, "speech_episode": 2, "gesture_episode": 3, "shuffle": 4}
+
+
+@dataclass
+class Episode:
+    """One demonstration or test context as the teacher set it up.
+
+    ``task`` is the ground truth, kept for the evaluation only: no learning code
+    reads it. ``path_t``/``path_xy`` is the teacher's intended hand path (None for
+    tests); what the body actually did is added by perception (``perceived``).
+    """
+
+    id: str
+    role: str
+    task: str
+    object: np.ndarray
+    start: np.ndarray
+    audio: np.ndarray
+    sample_rate: int
+    gesture: np.ndarray | None = None
+    path_t: np.ndarray | None = None
+    path_xy: np.ndarray | None = None
+    object_contact: bool = False
+    perceived: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def rng_for(seed: int, role: str, *key: int) -> np.random.Generator:
+    """The generator of one stream of the experiment's seed."""
+    return np.random.default_rng(np.random.SeedSequence([seed, _ROLE_KEY[role], *key]))
+
+
+def make_gesture(shape: str, rng: np.random.Generator) -> np.ndarray:
+    """A gesture: one LASA stroke of ``shape``, slightly rotated, scaled and time-warped."""
+    from gavagai.teacher.lasa import load_lasa
+
+    demos = load_lasa(shape)
+    _t, pos = demos[rng.integers(len(demos))]
+    a = np.deg2rad(rng.normal(0.0, 6.0))
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    p = (pos - pos.mean(0)) @ rot.T * rng.uniform(0.85, 1.15)
+    # Time warp: resample at a monotone but uneven clock.
+    n = len(p)
+    u = np.linspace(0, 1, n)
+    warp = u + rng.uniform(-0.08, 0.08) * np.sin(np.pi * u)
+    idx = np.interp(warp, u, np.arange(n))
+    out = np.stack([np.interp(idx, np.arange(n), p[:, i]) for i in range(2)], 1)
+    return out[:: max(1, n // 200)]
+
+
+def teacher_speaker(spec: ExperimentSpec) -> speech.Speaker:
+    return speech.Speaker(many_voices=spec.speech_voices == "many")
+
+
+def _episode(
+    spec: ExperimentSpec, task: Task, role: str, t_idx: int, i: int, speaker: speech.Speaker
+) -> Episode:
+    rng = rng_for(spec.seed, role, t_idx, i)
+    obj = task.object.sample(rng)
+    start = task.start.sample(rng)
+    word = None if task.speech is None else task.speech.to_word()
+    audio = speech.utterance(word, speaker, rng)
+    gesture = make_gesture(task.gesture, rng) if task.gesture else None
+    ep = Episode(
+        id="",
+        role=role,
+        task=task.name,
+        object=obj,
+        start=start,
+        audio=audio,
+        sample_rate=speech.SAMPLE_RATE,
+        gesture=gesture,
+        object_contact=task.response.kind == "push",
+    )
+    if role == "demo":
+        ep.path_t, ep.path_xy = responses.response_path(
+            task.response, start, obj, rng, rate_hz=100.0
+        )
+    return ep
+
+
+def make_episodes(spec: ExperimentSpec) -> tuple[list[Episode], list[Episode]]:
+    """Shuffled demonstrations and shuffled tests of ``spec`` (ids ``d000``, ``t000``...)."""
+    speaker = teacher_speaker(spec)
+    out = {}
+    for role, n in (("demo", spec.demos_per_task), ("test", spec.tests_per_task)):
+        eps = [
+            _episode(spec, task, role, t_idx, i, speaker)
+            for t_idx, task in enumerate(spec.tasks)
+            for i in range(n)
+        ]
+        order = rng_for(spec.seed, "shuffle", _ROLE_KEY[role]).permutation(len(eps))
+        eps = [eps[j] for j in order]
+        for k, ep in enumerate(eps):
+            ep.id = f"{role[0]}{k:03d}"
+        out[role] = eps
+    return out["demo"], out["test"]
+
+
+def speech_episode(spec: ExperimentSpec) -> list[np.ndarray]:
+    """The independent speech episode (other words) the speech prototypes are fitted on."""
+    return speech.independent_episode(
+        rng_for(spec.seed, "speech_episode"), 4, teacher_speaker(spec)
+    )

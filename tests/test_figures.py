@@ -1,0 +1,262 @@
+"""Tests of the report figures: files, sizes, colours, atomic writing, determinism."""
+
+from __future__ import annotations
+
+import matplotlib as mpl
+import matplotlib.image as mpimg
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgb
+from matplotlib.figure import Figure
+from scipy.stats import f_oneway
+
+from gavagai.errors import InputError
+from gavagai.evaluation import figures as F
+
+DPI = 50  # small images keep the suite fast; sizes scale linearly with it
+
+
+def _image(path):
+    img = mpimg.imread(path)
+    assert img.ndim == 3 and img.shape[2] in (3, 4)
+    return img[..., :3]
+
+
+def _has_colour(img, colour, tol=0.03, min_pixels=3) -> bool:
+    diff = np.abs(img - np.asarray(to_rgb(colour))[None, None]).max(axis=2)
+    return int(np.sum(diff < tol)) >= min_pixels
+
+
+@pytest.fixture(scope="module")
+def demo_data():
+    """Three tasks x two demonstrations; demo 4 is ungrouped; group 3 is empty."""
+    rng = np.random.default_rng(0)
+    n = 6
+    objects = rng.uniform([-1, -1.25], [2, 2], (n, 2))
+    starts = np.array([0.0, -1.4]) + rng.normal(0, 0.05, (n, 2))
+    th = np.linspace(0, 2 * np.pi, 40)
+    hands = []
+    for i in range(n):
+        centre = objects[i] if i in (2, 3) else np.array([0.5, 0.5])
+        hands.append(centre + 0.3 * np.c_[np.cos(th), np.sin(th)])
+    framed = {
+        "robot": hands,
+        "robot+object": [np.c_[h, h - o] for h, o in zip(hands, objects, strict=True)],
+    }
+    return {
+        "framed": framed,
+        "labels": np.array([0, 0, 1, 1, -1, 2]),
+        "group_framings": ["robot", "robot+object", "robot+object", None],
+        "group_names": ["group 0 (true: a)", "group 1 (true: b)", "group 2 (true: c)", "g3"],
+        "objects": objects,
+        "speech": rng.normal(size=(n, 3)),
+        "starts": starts,
+        "labels_true": ["a", "a", "b", "b", "c", "c"],
+        "hands": hands,
+    }
+
+
+def _grouped(tmp_path, d, name="g.png", **over):
+    kw = {k: d[k] for k in ("framed", "labels", "group_framings", "group_names", "objects")}
+    kw |= {"speech": d["speech"], "starts": d["starts"], "dpi": DPI}
+    kw |= over
+    return F.grouped_demonstrations(tmp_path / name, **kw)
+
+
+def _runs(d, success=(True, False, True, True, True)):
+    out = []
+    for i, ok in zip(range(5), success, strict=True):
+        o0 = d["objects"][i]
+        out.append(
+            {
+                "task": d["labels_true"][i],
+                "hand": d["hands"][i],
+                "object0": o0,
+                "object_final": o0 + (np.array([0.4, 0.0]) if i == 2 else 0.0),
+                "start": d["starts"][i],
+                "selected": f"group {i // 2} ({d['labels_true'][i]})",
+                "framing": "robot",
+                "success": ok,
+                "ghost": d["hands"][i] * 1.1 if i != 1 else None,
+            }
+        )
+    return out
+
+
+# ------------------------------------------------------------------ sizes and content
+def test_grouped_demonstrations_size_follows_rows_and_columns(tmp_path, demo_data):
+    d = demo_data
+    p = _grouped(tmp_path, d)
+    assert p == tmp_path / "g.png" and p.stat().st_size > 10_000
+    img = _image(p)
+    # 2 framings (one 4-D) + speech + positions; groups 0-2 + "ungrouped" (group 3 is empty)
+    assert img.shape[1] == pytest.approx((F._PANEL_IN * 4 + 0.6) * DPI, abs=2)
+    assert img.shape[0] == pytest.approx((F._PANEL_IN * 4 + 0.7) * DPI, abs=2)
+    # every present group's colour is drawn, the empty group's is not needed
+    for g in range(3):
+        assert _has_colour(img, F.group_colour(g)), g
+    # a gesture column adds one panel width; without the ungrouped demo one row goes
+    labels = d["labels"].copy()
+    labels[4] = 2
+    other = _image(_grouped(tmp_path, d, "w.png", labels=labels, gestures=d["speech"][:, :2]))
+    assert other.shape[1] - img.shape[1] == pytest.approx(F._PANEL_IN * DPI, abs=2)
+    assert img.shape[0] - other.shape[0] == pytest.approx(F._PANEL_IN * DPI, abs=2)
+
+
+def test_membership_matrix(tmp_path, demo_data):
+    rng = np.random.default_rng(1)
+    m = rng.uniform(size=(6, 6))
+    m /= m.sum(0)
+    order = np.argsort(demo_data["labels_true"], kind="stable")
+    p = F.membership_matrix(tmp_path / "m.png", m, order, demo_data["labels_true"], dpi=DPI)
+    img = _image(p)
+    assert img.shape[0] == pytest.approx((0.24 * 6 + 2.0) * DPI, abs=2)
+    assert img.shape[1] == pytest.approx(6.0 * DPI, abs=2)
+    assert img.std() > 0.05
+
+
+def test_affinity_matrix(tmp_path, demo_data):
+    rng = np.random.default_rng(2)
+    delta = rng.uniform(0.01, 3.0, (3, 6, 6))
+    for f in range(3):
+        np.fill_diagonal(delta[f], 0.0)
+    delta[1, 0, 1] = np.inf  # non-finite entries are drawn as missing, not an error
+    order = np.arange(6)
+    p = F.affinity_matrix(
+        tmp_path / "a.png",
+        delta,
+        ["robot", "object", "r+o"],
+        order,
+        demo_data["labels_true"],
+        dpi=DPI,
+    )
+    img = _image(p)
+    assert img.shape[1] > 2.5 * img.shape[0]  # three panels side by side
+    assert img.std() > 0.05
+
+
+def test_reproductions_title_colours_mark_success(tmp_path, demo_data):
+    d = demo_data
+    tasks = ["a", "b", "c"]
+    mixed = _image(F.reproductions(tmp_path / "r.png", _runs(d), task_order=tasks, dpi=100))
+    assert _has_colour(mixed, F._SUCCESS, tol=0.05) and _has_colour(mixed, F._FAILURE, tol=0.05)
+    assert _has_colour(mixed, F._OBJECT, tol=0.05)
+    good = _image(
+        F.reproductions(tmp_path / "r2.png", _runs(d, (True,) * 5), task_order=tasks, dpi=100)
+    )
+    assert not _has_colour(good, F._FAILURE, tol=0.05)
+    # 3 task rows x 2 columns (task c has one run: the second panel is left empty)
+    assert good.shape[1] == pytest.approx((F._PANEL_IN * 2 + 1.6) * 100, abs=2)
+    assert good.shape[0] > good.shape[1]
+
+
+def test_reproductions_row_without_runs(tmp_path, demo_data):
+    p = F.reproductions(
+        tmp_path / "r.png", _runs(demo_data), task_order=["a", "b", "c", "z"], dpi=DPI
+    )
+    assert _image(p).shape[0] > 0
+
+
+@pytest.mark.parametrize("k", [1, 2, 4])
+def test_projections(tmp_path, k):
+    rng = np.random.default_rng(k)
+    x = rng.normal(size=(9, k))
+    labels = ["a"] * 3 + ["b"] * 3 + ["test"] * 3
+    for fn in (F.speech_projection, F.gesture_projection):
+        img = _image(fn(tmp_path / f"{fn.__name__}{k}.png", x, labels, dpi=DPI))
+        assert img.shape[:2] == (pytest.approx(5.2 * DPI, abs=2), pytest.approx(6.4 * DPI, abs=2))
+        assert _has_colour(img, F.label_colours(labels)["a"], tol=0.05)
+
+
+def test_context_channels(tmp_path):
+    rng = np.random.default_rng(3)
+    labels = ["a"] * 4 + ["b"] * 4 + ["test"] * 2
+    x = rng.normal(size=(10, 7))
+    x[:8, 0] += np.repeat([0.0, 10.0], 4)
+    names = ["object.x", "object.y"] + [f"speech.{j}" for j in range(5)]
+    img = _image(F.context_channels(tmp_path / "c.png", x, names, labels, dpi=DPI))
+    assert img.shape[0] == pytest.approx((2.1 * 2 + 0.9) * DPI, abs=2)  # 7 dims: 2 rows of 6
+
+
+# ------------------------------------------------------------------ eta^2 and colours
+def test_eta_squared_matches_anova_f():
+    rng = np.random.default_rng(4)
+    labels = np.repeat(np.array(["a", "b", "c"]), [5, 7, 6])
+    values = rng.normal(size=18) + np.repeat([0.0, 0.8, -0.5], [5, 7, 6])
+    eta = F._eta_squared(values, labels)
+    k, n = 3, 18
+    f_stat = f_oneway(*(values[labels == u] for u in "abc")).statistic
+    assert (eta / (k - 1)) / ((1 - eta) / (n - k)) == pytest.approx(f_stat, rel=1e-10)
+    assert F._eta_squared(np.repeat([1.0, 2.0], 3), np.repeat(["a", "b"], 3)) == pytest.approx(1.0)
+    assert np.isnan(F._eta_squared(np.ones(6), np.repeat(["a", "b"], 3)))
+    assert np.isnan(F._eta_squared(values, np.full(18, "a")))
+
+
+def test_label_colours_stable_and_neutral():
+    a = F.label_colours(["b", "a", "test", "a"])
+    b = F.label_colours(["a", "test", "b"])
+    assert a == b
+    assert a["test"] == (0.0, 0.0, 0.0) and a["a"] != a["b"]
+    assert F.group_colour(-1) == F.label_colours([F.UNGROUPED])[F.UNGROUPED]
+
+
+# ------------------------------------------------------------------ files
+def test_deterministic_bytes(tmp_path, demo_data):
+    # one framing and two rows keep it quick; the 3-D speech panel is included
+    small = {"framed": {"robot": demo_data["hands"]}, "group_framings": ["robot"] * 4}
+    a = _grouped(tmp_path, demo_data, "a.png", **small).read_bytes()
+    b = _grouped(tmp_path, demo_data, "b.png", **small).read_bytes()
+    assert a == b
+    runs = _runs(demo_data)
+    r1 = F.reproductions(tmp_path / "r1.png", runs, task_order=["a", "b", "c"], dpi=DPI)
+    r2 = F.reproductions(tmp_path / "r2.png", runs, task_order=["a", "b", "c"], dpi=DPI)
+    assert r1.read_bytes() == r2.read_bytes()
+
+
+def test_atomic_write_and_no_stray_files(tmp_path, demo_data, monkeypatch):
+    out = tmp_path / "sub" / "speech.png"
+    rc_before = dict(mpl.rcParams)
+    F.speech_projection(out, demo_data["speech"], demo_data["labels_true"], dpi=DPI)
+    assert mpl.rcParams == rc_before  # the fixed style does not leak into the caller's
+    assert sorted(p.name for p in out.parent.iterdir()) == ["speech.png"]
+    old = out.read_bytes()
+    # overwriting replaces the file in place
+    F.speech_projection(out, demo_data["speech"], demo_data["labels_true"], title="x", dpi=DPI)
+    assert out.read_bytes() != old
+    assert sorted(p.name for p in out.parent.iterdir()) == ["speech.png"]
+    # a failure half-way through writing leaves the previous figure and no temporary file
+    current = out.read_bytes()
+
+    def broken(self, fh, **kw):
+        fh.write(b"\x89PNG half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(Figure, "savefig", broken)
+    with pytest.raises(OSError, match="disk full"):
+        F.speech_projection(out, demo_data["speech"], demo_data["labels_true"], dpi=DPI)
+    assert out.read_bytes() == current
+    assert sorted(p.name for p in out.parent.iterdir()) == ["speech.png"]
+
+
+# ------------------------------------------------------------------ input errors
+def test_input_errors(tmp_path, demo_data):
+    d = demo_data
+    with pytest.raises(InputError, match="PNG"):
+        F.speech_projection(tmp_path / "x.jpg", d["speech"], d["labels_true"])
+    with pytest.raises(InputError, match="framed"):
+        _grouped(tmp_path, d, framed={"robot": d["hands"][:5]})
+    with pytest.raises(InputError, match="group_framings"):
+        _grouped(tmp_path, d, group_framings=["robot", "nowhere", "robot", None])
+    with pytest.raises(InputError, match="labels"):
+        _grouped(tmp_path, d, labels=np.array([0, 0, 1, 1, 7, 2]))
+    with pytest.raises(InputError, match="order"):
+        F.membership_matrix(tmp_path / "m.png", np.ones((2, 6)), np.zeros(6, int), d["labels_true"])
+    with pytest.raises(InputError, match="delta"):
+        F.affinity_matrix(
+            tmp_path / "a.png", np.ones((1, 6, 5)), ["r"], np.arange(6), d["labels_true"]
+        )
+    with pytest.raises(InputError, match="task_order"):
+        F.reproductions(tmp_path / "r.png", _runs(d), task_order=["a", "b"])
+    with pytest.raises(InputError, match="names"):
+        F.context_channels(tmp_path / "c.png", np.ones((6, 2)), ["x"], d["labels_true"])
+    assert not list(tmp_path.iterdir())  # nothing is written for bad input

@@ -1,0 +1,359 @@
+"""Tests of the grouping estimators (gavagai.learning.grouping)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sklearn.metrics import adjusted_rand_score
+
+from gavagai.errors import InputError
+from gavagai.learning.grouping import DefaultGrouping, PaperGrouping, tasks_recovered
+from gavagai.learning.similarity import similarity_tensor
+
+DT = 0.05
+ROBOT, OBJECT = 0, 1
+
+
+# --------------------------------------------------------------------------------
+# Synthetic kinematic demonstrations (20 Hz, paper units)
+# --------------------------------------------------------------------------------
+def trace(points, rng, noise=0.03):
+    """Follow a polyline with a raised-cosine speed profile, rest at both ends, and
+    a smooth path-noise field along the arc length."""
+    pts = np.asarray(points, float)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    speed = rng.uniform(0.6, 1.4)
+    duration = s[-1] / speed + 0.4
+    t = np.arange(0.0, duration + DT / 2, DT)
+    r = np.clip(np.minimum(t, duration - t) / 0.4, 0.0, 1.0)
+    prof = speed * (1 + 0.1 * np.sin(2 * np.pi * 0.3 * t)) * 0.5 * (1 - np.cos(np.pi * r))
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (prof[1:] + prof[:-1]) * DT)])
+    sv = np.concatenate([np.zeros(6), cum / cum[-1] * s[-1], np.full(6, s[-1])])
+    xy = np.column_stack([np.interp(sv, s, pts[:, 0]), np.interp(sv, s, pts[:, 1])])
+    grid = np.arange(-1.0, s[-1] + 1.0, 0.02)
+    kernel = np.exp(-0.5 * (np.arange(-45, 46) * 0.02 / 0.3) ** 2)
+    white = rng.standard_normal((len(grid), 2))
+    field = np.column_stack([np.convolve(white[:, i], kernel, mode="same") for i in (0, 1)])
+    field *= noise / np.sqrt(np.sum(kernel**2))
+    xy = xy + np.column_stack([np.interp(sv, grid, field[:, i]) for i in (0, 1)])
+    xy = xy + 0.002 * rng.standard_normal(xy.shape)
+    return xy, np.gradient(xy, DT, axis=0)
+
+
+def circle_path(center, radius, start, rng, laps=1.5):
+    d = np.asarray(start) - center
+    a0 = np.arctan2(d[1], d[0]) + rng.uniform(-1.0, 1.0)
+    a = a0 + np.linspace(0, 2 * np.pi * laps, int(60 * laps) + 1)
+    return np.asarray(center) + radius * np.column_stack([np.cos(a), np.sin(a)])
+
+
+def polygon_path(vertices, start, rng, laps=2.0):
+    v = np.asarray(vertices, float)
+    first = int(np.argmin(np.linalg.norm(v - start, axis=1)))
+    first = (first + int(rng.integers(0, 2))) % len(v)
+    v = np.roll(v, -first, axis=0)
+    return v[np.arange(int(len(v) * laps) + 1) % len(v)]
+
+
+def make_demos(seed, tasks=(0, 1, 2, 3), per_task=4, n_outliers=0):
+    """Four demonstrations per task (sizes +-10%, speeds, start phases, noise vary).
+
+    Tasks: 0 circle counter-clockwise around the object (object framing);
+    1 circle counter-clockwise around (0, 0) (robot framing); 2 triangle clockwise at
+    a fixed place left of the robot (robot framing); 3 small square counter-clockwise
+    with its bottom-right corner at the object (object framing). Outliers are
+    smooth random wanders at random places, each unlike anything else.
+    Returns states and velocities for framings [robot, object], labels (-1 for
+    outliers) and the true framing of each task.
+    """
+    rng = np.random.default_rng(seed)
+    demos, labels = [], []
+    for task in tasks:
+        for _ in range(per_task):
+            start = np.array([rng.uniform(-0.25, 0.25), rng.uniform(-1.5, -1.25)])
+            size = rng.uniform(0.9, 1.1)
+            if task == 0:
+                obj = np.array([rng.uniform(-1.2, 1.2), rng.uniform(1.0, 2.0)])
+                path = circle_path(obj, 0.6 * size, start, rng)
+            elif task == 1:
+                obj = np.array([rng.uniform(0.25, 2.0), rng.uniform(-1.25, -0.5)])
+                path = circle_path(np.zeros(2), 0.9 * size, start, rng)
+            elif task == 2:
+                obj = np.array([rng.uniform(-1, 1), rng.uniform(1, 2)])
+                ang = np.pi / 2 - np.arange(3) * 2 * np.pi / 3
+                verts = np.array([-1.8, 0.3]) + 0.9 * size * np.column_stack(
+                    [np.cos(ang), np.sin(ang)]
+                )
+                path = polygon_path(verts, start, rng)
+            else:
+                obj = np.array([rng.uniform(-1.0, 0.0), rng.uniform(-1.25, -0.5)])
+                side = 0.6 * size
+                verts = obj + np.array([[0, 0], [0, side], [-side, side], [-side, 0]])
+                path = polygon_path(verts, start, rng)
+            xy, vel = trace(np.vstack([start, path]), rng)
+            demos.append((xy, vel, obj))
+            labels.append(task)
+    for _ in range(n_outliers):
+        obj = rng.uniform(-2, 2, 2)
+        t = np.linspace(0, 1, 120)[:, None]
+        freq = rng.uniform(0.5, 3.0, (1, 2, 3))
+        amp = rng.uniform(0.3, 1.0, (1, 2, 3))
+        phase = rng.uniform(0, 2 * np.pi, (1, 2, 3))
+        wander = np.sum(amp * np.sin(2 * np.pi * freq * t[:, :, None] + phase), axis=2)
+        xy, vel = trace(rng.uniform(-2.5, 2.5, 2) + wander, rng)
+        demos.append((xy, vel, obj))
+        labels.append(-1)
+    states = [[d[0] for d in demos], [d[0] - d[2] for d in demos]]
+    velocities = [[d[1] for d in demos]] * 2
+    true_framing = {0: OBJECT, 1: ROBOT, 2: ROBOT, 3: OBJECT}
+    return states, velocities, np.array(labels), true_framing
+
+
+@pytest.fixture(scope="module")
+def clear_tasks():
+    out = {}
+    for seed in (0, 1, 2):
+        states, vels, labels, framing = make_demos(seed)
+        out[seed] = (
+            similarity_tensor(states, vels, "min"),
+            similarity_tensor(states, vels, "max"),
+            labels,
+            framing,
+        )
+    return out
+
+
+def partition(labels):
+    return {frozenset(np.flatnonzero(labels == g).tolist()) for g in np.unique(labels) if g >= 0}
+
+
+def framing_of_groups(est):
+    return {
+        frozenset(np.flatnonzero(est.labels_ == g).tolist()): int(est.framings_[g])
+        for g in range(est.n_groups_)
+    }
+
+
+# --------------------------------------------------------------------------------
+# Recovery of clearly separated tasks
+# --------------------------------------------------------------------------------
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_paper_grouping_recovers_clear_tasks(clear_tasks, seed):
+    delta_min, _, labels, framing = clear_tasks[seed]
+    est = PaperGrouping(random_state=seed).fit(delta_min)
+    assert adjusted_rand_score(labels, est.labels_) >= 0.9
+    assert tasks_recovered(labels, est.labels_) >= 3
+    for members, f in framing_of_groups(est).items():
+        tasks = set(labels[list(members)])
+        if len(tasks) == 1:
+            assert f == framing[tasks.pop()]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("sym", ["min", "max"])
+def test_default_grouping_recovers_clear_tasks(clear_tasks, seed, sym):
+    delta_min, delta_max, labels, framing = clear_tasks[seed]
+    est = DefaultGrouping().fit(delta_min if sym == "min" else delta_max)
+    assert adjusted_rand_score(labels, est.labels_) == 1.0
+    assert tasks_recovered(labels, est.labels_) == 4
+    for members, f in framing_of_groups(est).items():
+        assert f == framing[labels[next(iter(members))]]
+
+
+def test_true_framing_minimises_within_group_distance(clear_tasks):
+    for delta_min, delta_max, labels, framing in clear_tasks.values():
+        for delta in (delta_min, delta_max):
+            for task, f in framing.items():
+                idx = np.flatnonzero(labels == task)
+                within = delta[:, idx][:, :, idx].sum(axis=(1, 2))
+                assert int(np.argmin(within)) == f
+
+
+@pytest.mark.parametrize("seed", [3, 7, 9])
+def test_default_grouping_leaves_outliers_ungrouped(seed):
+    # Seeds 7 and 9 merge the two object-framed tasks when the gap test is off:
+    # the outliers raise every background and the criterion on theta turns lenient.
+    states, vels, labels, _ = make_demos(seed, n_outliers=4)
+    delta = similarity_tensor(states, vels, "max")
+    est = DefaultGrouping().fit(delta)
+    assert np.all(est.labels_[labels == -1] == -1)
+    assert tasks_recovered(labels, est.labels_) == 4
+
+
+def test_outliers_are_never_left_out_by_the_paper_algorithm():
+    # The paper's memberships always sum to 1 and concentrate: an outlier ends up
+    # in some group (the reason task 7 of experiment 2 did not come out ungrouped).
+    states, vels, labels, _ = make_demos(3, n_outliers=4)
+    est = PaperGrouping(random_state=0).fit(similarity_tensor(states, vels, "max"))
+    assert np.any(est.labels_[labels == -1] >= 0)
+
+
+def test_default_grouping_needs_no_number_of_tasks():
+    for tasks in [(0, 2), (1, 2, 3), (0, 1, 2, 3)]:
+        states, vels, labels, _ = make_demos(4, tasks=tasks)
+        est = DefaultGrouping().fit(similarity_tensor(states, vels, "max"))
+        assert est.n_groups_ == len(tasks)
+        assert tasks_recovered(labels, est.labels_) == len(tasks)
+
+
+# --------------------------------------------------------------------------------
+# Order invariance (property), determinism
+# --------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def order_case():
+    states, vels, labels, _ = make_demos(5, n_outliers=2)
+    return similarity_tensor(states, vels, "max"), labels
+
+
+@settings(max_examples=15, deadline=None)
+@given(data=st.data())
+def test_permuting_demonstrations_permutes_labels_only(order_case, data):
+    delta, _ = order_case
+    n = delta.shape[1]
+    p = np.array(data.draw(st.permutations(range(n))))
+    permuted = delta[:, p][:, :, p]
+    for make in (lambda: PaperGrouping(random_state=7), lambda: DefaultGrouping()):
+        ref, got = make().fit(delta), make().fit(permuted)
+        # Demonstration i of the permuted input is demonstration p[i] of the original.
+        back = np.full(n, -1)
+        back[p] = got.labels_
+        assert partition(back) == partition(ref.labels_)
+        mapped = {frozenset(int(p[i]) for i in g): f for g, f in framing_of_groups(got).items()}
+        assert mapped == framing_of_groups(ref)
+        if isinstance(ref, PaperGrouping):
+            np.testing.assert_array_equal(got.memberships_[:, np.argsort(p)], ref.memberships_)
+
+
+def test_estimators_are_deterministic(order_case):
+    delta, _ = order_case
+    a, b = DefaultGrouping().fit(delta), DefaultGrouping().fit(delta)
+    np.testing.assert_array_equal(a.labels_, b.labels_)
+    np.testing.assert_array_equal(a.weights_, b.weights_)
+    p1, p2 = PaperGrouping(random_state=3).fit(delta), PaperGrouping(random_state=3).fit(delta)
+    np.testing.assert_array_equal(p1.memberships_, p2.memberships_)
+
+
+# --------------------------------------------------------------------------------
+# Algorithm 1 readings, on a distance tensor with known blocks
+# --------------------------------------------------------------------------------
+def block_delta(seed, sizes=(4, 4, 4, 4, 4), within=0.2, between=2.0, framings=2):
+    """Tasks alternate between framings; in the other framing they look unrelated."""
+    rng = np.random.default_rng(seed)
+    labels = np.repeat(np.arange(len(sizes)), sizes)
+    n = len(labels)
+    delta = np.empty((framings, n, n))
+    true_f = np.arange(len(sizes)) % framings
+    for f in range(framings):
+        same = (labels[:, None] == labels[None, :]) & (true_f[labels][:, None] == f)
+        d = np.where(same, within, between) * rng.uniform(0.7, 1.3, (n, n))
+        d = (d + d.T) / 2
+        np.fill_diagonal(d, 0.0)
+        delta[f] = d
+    return delta, labels, true_f
+
+
+def test_paper_memberships_are_probabilities():
+    delta, labels, true_f = block_delta(0)
+    est = PaperGrouping(random_state=0).fit(delta)
+    np.testing.assert_allclose(est.memberships_.sum(axis=0), 1.0)
+    assert np.all(est.memberships_ > 0)
+    assert adjusted_rand_score(labels, est.labels_) == 1.0
+    np.testing.assert_array_equal(est.framings_, true_f[labels[[0, 4, 8, 12, 16]]])
+    for g, row in enumerate(est.group_rows_):
+        assert np.all(est.memberships_[row, est.labels_ == g] >= 0.5)
+
+
+def test_printed_update_line_flattens_memberships_below_the_cutoff():
+    delta, _, _ = block_delta(1)
+    est = PaperGrouping(random_state=0, update="printed").fit(delta)
+    assert est.memberships_.max() < 0.5
+    assert est.n_groups_ == 0
+    assert np.all(est.labels_ == -1)
+
+
+def test_default_grouping_finds_block_framings():
+    delta, labels, true_f = block_delta(2)
+    est = DefaultGrouping().fit(delta)
+    assert adjusted_rand_score(labels, est.labels_) == 1.0
+    np.testing.assert_array_equal(est.framings_, true_f[labels[[0, 4, 8, 12, 16]]])
+
+
+def gap_delta(seed, hanger_on=False):
+    """Five tight tasks of four; tasks 0 and 1 are close to each other (or, with
+    hanger_on, demonstration 20 is moderately close to task 0 only)."""
+    rng = np.random.default_rng(seed)
+    labels = np.repeat(np.arange(5), 4)
+    if hanger_on:
+        labels = np.append(labels, -1)
+    n = len(labels)
+    d = np.full((n, n), 3.0)
+    same = (labels[:, None] == labels[None, :]) & (labels[:, None] >= 0)
+    d[same] = 0.2
+    if hanger_on:
+        d[-1, labels == 0] = d[labels == 0, -1] = 0.9
+    else:
+        near = (labels[:, None] < 2) & (labels[None, :] < 2) & ~same
+        d[near] = 1.0
+    d = d * rng.uniform(0.8, 1.2, (n, n))
+    d = (d + d.T) / 2
+    np.fill_diagonal(d, 0.0)
+    return d[None], labels
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_gap_test_keeps_two_tight_nearby_tasks_apart(seed):
+    delta, labels = gap_delta(seed)
+    assert tasks_recovered(labels, DefaultGrouping().fit(delta).labels_) == 5
+    merged = DefaultGrouping(alpha=0.0).fit(delta).labels_
+    assert len(set(merged[labels < 2])) == 1  # without the test the two tasks merge
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_gap_test_refuses_a_loose_hanger_on(seed):
+    delta, labels = gap_delta(seed, hanger_on=True)
+    est = DefaultGrouping().fit(delta)
+    assert est.labels_[-1] == -1
+    assert tasks_recovered(labels, est.labels_) == 5
+    assert DefaultGrouping(alpha=0.0).fit(delta).labels_[-1] >= 0
+
+
+def test_coincident_framings_tie_break_to_the_simpler_one():
+    delta, labels, _ = block_delta(3, framings=1)
+    twin = np.concatenate([delta, delta])  # two framings that cannot be told apart
+    np.testing.assert_array_equal(DefaultGrouping().fit(twin).framings_, 0)
+    simpler_second = DefaultGrouping(framing_complexity=[1, 0]).fit(twin)
+    np.testing.assert_array_equal(simpler_second.framings_, 1)
+    # A framing that is clearly better wins whatever its complexity.
+    better = np.concatenate([delta, delta * np.where(labels[:, None] == labels[None, :], 0.3, 1)])
+    np.testing.assert_array_equal(
+        DefaultGrouping(framing_complexity=[0, 1]).fit(better).framings_, 1
+    )
+
+
+# --------------------------------------------------------------------------------
+# tasks_recovered and input checks
+# --------------------------------------------------------------------------------
+def test_tasks_recovered_counts_exact_groups_only():
+    y = np.array([0, 0, 1, 1, 2, 2])
+    assert tasks_recovered(y, np.array([5, 5, 3, 3, 1, 1])) == 3
+    assert tasks_recovered(y, np.array([0, 0, 1, 1, 1, 1])) == 1  # tasks 1 and 2 merged
+    assert tasks_recovered(y, np.array([0, 0, 1, 2, -1, -1])) == 1  # split and ungrouped
+    assert tasks_recovered(y, np.array([0, 0, 0, 1, 1, 1])) == 0
+    assert tasks_recovered(y, np.full(6, -1)) == 0
+
+
+@pytest.mark.parametrize(
+    "delta",
+    [
+        np.zeros((3, 3)),
+        np.array([[[0.0, 1.0], [2.0, 0.0]]]),
+        np.array([[[0.0, -1.0], [-1.0, 0.0]]]),
+        np.array([[[0.0, np.nan], [np.nan, 0.0]]]),
+    ],
+)
+def test_bad_delta_raises_input_error(delta):
+    for est in (PaperGrouping(), DefaultGrouping()):
+        with pytest.raises(InputError):
+            est.fit(delta)
