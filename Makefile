@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/gavagai run experiments/exp1.toml
+	$(BIN)/gavagai run experiments/exp1.toml --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

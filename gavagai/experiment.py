@@ -196,11 +196,15 @@ def run_experiment(
     *,
     video: bool = True,
     show_progress: bool = True,
+    dataset=None,
 ) -> dict:
     """Everything for one spec: dataset, both learners, reproductions, report, figures, videos.
 
     Output is built in a hidden sibling folder and moved into ``out_dir`` only
-    when complete, so an interrupted run leaves no half-written report.
+    when complete, so an interrupted run leaves no half-written report. With
+    ``dataset`` (a folder in the format of :mod:`gavagai.teacher.dataset`), the
+    demonstrations and tests are read from it instead of made by the teacher;
+    demonstrations not yet replayed through the body are replayed.
     """
     import os
     import shutil
@@ -220,7 +224,15 @@ def run_experiment(
     timing = {}
     try:
         t0 = time.perf_counter()
-        demos, tests = make_episodes(spec)
+        if dataset is None:
+            demos, tests = make_episodes(spec)
+        else:
+            from gavagai.teacher.dataset import load_dataset
+
+            episodes = load_dataset(dataset)
+            demos = [ep for ep in episodes if ep.role == "demo"]
+            tests = [ep for ep in episodes if ep.role == "test"]
+            _check_dataset_tasks(spec, episodes, dataset)
         env = make_env(spec)
         n_steps = len(demos) + len(tests) + (len(tests) if video else 0)
         bar = tqdm(
@@ -293,3 +305,19 @@ def gesture_prototype_episode(spec: ExperimentSpec) -> list[np.ndarray] | None:
     others = [s for s in lasa_shapes() if s not in used][:10]
     rng = rng_for(spec.seed, "gesture_episode")
     return [make_gesture(s, rng) for s in others for _ in range(3)]
+
+
+def _check_dataset_tasks(spec: ExperimentSpec, episodes: list[Episode], source) -> None:
+    """The evaluation needs every episode's true task to be one of the spec's."""
+    from gavagai.errors import InputError
+
+    names = set(spec.task_names)
+    for i, ep in enumerate(episodes):
+        if ep.task not in names:
+            raise InputError(
+                source,
+                f"records[{i}].task",
+                f"{ep.task!r} is not a task of {spec.name} ({sorted(names)})",
+            )
+    if not any(ep.role == "test" for ep in episodes):
+        raise InputError(source, "records", "no test episode (role 'test') to reproduce")

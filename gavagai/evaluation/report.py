@@ -367,3 +367,73 @@ def write_videos(folder: Path, spec, reps, main, progress=None) -> None:
         )
         if progress is not None:
             progress.update(1)
+
+
+def sweep_row(report: dict) -> dict:
+    """One seed's figures for both learners (the sweep table's row)."""
+    other = "paper" if report["learner"] == "default" else "default"
+    row = {"seed": report["seed"]}
+    for name, r in ((report["learner"], report), (other, report[other])):
+        g = r["grouping"]
+        row[name] = {
+            "ari": g["ari"],
+            "tasks_recovered": g["tasks_recovered"],
+            "n_tasks": g["n_tasks"],
+            "n_groups": g["n_groups"],
+            "framing_accuracy": r["framing_accuracy"],
+            "selection_accuracy": r["selection_accuracy"],
+        }
+    row[report["learner"]]["reproduction_success"] = report["reproduction"]["success_rate"]
+    row["per_task_recovered"] = {t: bool(v) for t, v in report["grouping"]["per_task"].items()}
+    return row
+
+
+def sweep_markdown(name: str, rows: list[dict]) -> str:
+    lines = [
+        f"# {name}: seeds {rows[0]['seed']}-{rows[-1]['seed']}",
+        "",
+        "Both learners on the same demonstrations of each seed (`gavagai sweep`).",
+        "",
+        "| seed | default ARI | default tasks | default framing | default selection | "
+        "default reproduction | paper ARI | paper tasks | paper framing | paper selection |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        d, p = r["default"], r["paper"]
+        lines.append(
+            f"| {r['seed']} | {d['ari']:.3f} | {d['tasks_recovered']}/{d['n_tasks']} | "
+            f"{100 * d['framing_accuracy']:.0f}% | {100 * d['selection_accuracy']:.0f}% | "
+            f"{100 * d.get('reproduction_success', float('nan')):.0f}% | {p['ari']:.3f} | "
+            f"{p['tasks_recovered']}/{p['n_tasks']} | {100 * p['framing_accuracy']:.0f}% | "
+            f"{100 * p['selection_accuracy']:.0f}% |"
+        )
+
+    def mean(k, who):
+        return float(np.mean([r[who][k] for r in rows]))
+
+    n_all = {
+        w: sum(r[w]["tasks_recovered"] == r[w]["n_tasks"] for r in rows)
+        for w in ("default", "paper")
+    }
+    lines += [
+        f"| **mean** | {mean('ari', 'default'):.3f} | {mean('tasks_recovered', 'default'):.2f} | "
+        f"{100 * mean('framing_accuracy', 'default'):.0f}% | "
+        f"{100 * mean('selection_accuracy', 'default'):.0f}% | "
+        f"{100 * mean('reproduction_success', 'default'):.0f}% | {mean('ari', 'paper'):.3f} | "
+        f"{mean('tasks_recovered', 'paper'):.2f} | "
+        f"{100 * mean('framing_accuracy', 'paper'):.0f}% | "
+        f"{100 * mean('selection_accuracy', 'paper'):.0f}% |",
+        "",
+        f"All tasks recovered: default in {n_all['default']} of {len(rows)} seeds, paper in "
+        f"{n_all['paper']} of {len(rows)}.",
+        "",
+        "Per task, seeds in which the default learner recovered it exactly:",
+        "",
+    ]
+    tasks = list(rows[0]["per_task_recovered"])
+    lines.append("| " + " | ".join(tasks) + " |")
+    lines.append("|" + "---:|" * len(tasks))
+    lines.append(
+        "| " + " | ".join(str(sum(r["per_task_recovered"][t] for r in rows)) for t in tasks) + " |"
+    )
+    return "\n".join(lines) + "\n"

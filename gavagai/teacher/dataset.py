@@ -57,7 +57,8 @@ def save_dataset(episodes: list[Episode], folder: str | Path) -> Path:
                 "path": None,
                 "gesture": None,
             }
-            sf.write(tmp / rec["audio"], np.clip(ep.audio, -1, 1), ep.sample_rate, subtype="PCM_16")
+            pcm = np.round(np.clip(ep.audio, -1, 1) * 32767).astype(np.int16)
+            sf.write(tmp / rec["audio"], pcm, ep.sample_rate, subtype="PCM_16")
             if ep.path_t is not None:
                 rec["path"] = f"paths/{ep.id}.npz"
                 arrays = {"t": ep.path_t, "xy": ep.path_xy}
@@ -122,7 +123,8 @@ def load_dataset(folder: str | Path) -> list[Episode]:
             )
         apath = folder / rec["audio"]
         try:
-            audio, sr = sf.read(apath, dtype="float32", always_2d=True)
+            audio, sr = sf.read(apath, dtype="int16", always_2d=True)
+            audio = (audio.astype(np.float32) / 32767).astype(np.float32)
         except Exception as exc:
             raise InputError(apath, None, f"cannot read audio ({exc})") from None
         ep = Episode(

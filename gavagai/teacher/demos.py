@@ -81,7 +81,10 @@ def _episode(
     obj = task.object.sample(rng)
     start = task.start.sample(rng)
     word = None if task.speech is None else task.speech.to_word()
+    # A microphone delivers 16-bit samples: quantise here so that a dataset
+    # written as 16-bit PCM and read back is exactly what the learner heard.
     audio = speech.utterance(word, speaker, rng)
+    audio = (np.round(np.clip(audio, -1, 1) * 32767) / 32767).astype(np.float32)
     gesture = make_gesture(task.gesture, rng) if task.gesture else None
     ep = Episode(
         id="",

@@ -509,7 +509,9 @@ def response_path(
         plan = _reach_plan(response, start, object_pos, rng)
     else:
         raise TypeError(f"not a response: {response!r}")
-    if _arclength(plan.points)[-1] < 1e-6:  # e.g. a reach to where the hand already is
+    # A movement under 0.02 units (1 mm) is no movement a hand makes (e.g. a reach
+    # to where the hand already is): stay at rest.
+    if _arclength(plan.points)[-1] < 0.02:
         times = np.arange(int(np.ceil(0.5 * rate_hz)) + 1) / rate_hz
         return times, np.tile(start, (len(times), 1))
     return _time_plan(plan, rng, rate_hz)

@@ -1,0 +1,111 @@
+"""`gavagai run`: bad specs exit 2 naming file and field; a small spec runs with video."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from gavagai.body.render import read_video
+from gavagai.cli import main
+
+GOOD = """
+name = "tiny"
+seed = 3
+framings = ["robot", "object"]
+demos_per_task = 3
+tests_per_task = 1
+video = { width = 160, height = 160, fps = 10 }
+
+[defaults]
+object = { x = [-1.0, 1.0], y = [1.0, 2.0] }
+start = { x = [-0.25, 0.25], y = [-1.5, -1.25] }
+
+[[tasks]]
+name = "ring"
+speech = "flower"
+response = { kind = "circle", center = "object", radius = 0.5, laps = 1 }
+framing = "object"
+
+[[tasks]]
+name = "box"
+speech = "point"
+response = { kind = "square", side = 1.0, corner = "center", at = [0.5, 0.0], direction = "cw", laps = 1 }
+framing = "robot"
+"""
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("seed = 3", 'seed = 3\ncolour = "red"', "colour"),
+        ("x = [-1.0, 1.0], y = [1.0, 2.0]", "x = [1.0, -1.0], y = [1.0, 2.0]", "defaults.object"),
+        ('kind = "circle"', 'kind = "spiral"', "tasks[0].response.kind"),
+        ('speech = "flower"', 'speech = ""', "tasks[0].speech"),
+    ],
+)
+def test_malformed_spec_exit_2(tmp_path, capsys, old, new, field):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(GOOD.replace(old, new, 1))
+    out = tmp_path / "out"
+    assert main(["run", str(spec), "--out", str(out), "--no-video", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert str(spec) in err and field in err, err
+    assert "Traceback" not in err
+    assert not out.exists()
+
+
+def test_existing_output_is_not_overwritten(tmp_path, capsys):
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(GOOD)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep")
+    assert main(["run", str(spec), "--out", str(out), "--no-video", "--quiet"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (out / "mine.txt").read_text() == "keep"
+
+
+@pytest.mark.slow
+def test_small_spec_end_to_end_with_videos(tmp_path, capsys):
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(GOOD)
+    out = tmp_path / "out"
+    assert main(["run", str(spec), "--out", str(out), "--quiet"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["grouping"]["tasks_recovered"] == 2
+    videos = sorted((out / "videos").glob("*.mp4"))
+    assert len(videos) == 2
+    for v in videos:
+        frames, fps = read_video(v)
+        run = next(r for r in report["reproduction"]["runs"] if v.name.startswith(r["test"]))
+        duration = report["tracking"]["reproduction"]["runs"][run["test"]]["duration_s"]
+        assert len(frames) == round(duration * fps) and frames.shape[1:] == (160, 160, 3)
+    assert "tiny (seed 3" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_run_from_stored_dataset_gives_same_report(exp1_run, tmp_path):
+    """Learning runs from the data alone, and the same seed gives the same results."""
+    src, report = exp1_run
+    out = tmp_path / "again"
+    assert (
+        main(
+            [
+                "run",
+                "experiments/exp1.toml",
+                "--dataset",
+                str(src / "dataset"),
+                "--out",
+                str(out),
+                "--no-video",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    again = json.loads((out / "report.json").read_text())
+    for key in ("grouping", "framing_accuracy", "selection_accuracy", "groups"):
+        assert again[key] == report[key]
+    assert again["reproduction"]["runs"] == report["reproduction"]["runs"]
+    assert again["paper"]["grouping"] == report["paper"]["grouping"]

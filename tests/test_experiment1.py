@@ -1,0 +1,66 @@
+"""Experiment 1 end to end (seed 0): the default learner's task metrics.
+
+These assert measured outcomes of the whole pipeline (teacher -> physics ->
+perception -> learning -> closed-loop reproduction), computed afresh in the
+test session, against the issue's targets; nothing is read from stored outputs.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytestmark = pytest.mark.slow
+
+
+def test_five_groups_each_exactly_one_task(exp1_run):
+    _, report = exp1_run
+    g = report["grouping"]
+    assert g["n_tasks"] == 5
+    assert g["n_groups"] == 5
+    assert g["tasks_recovered"] == 5
+    assert g["ari"] == pytest.approx(1.0)
+    for group in report["groups"]:
+        assert group["group"] >= 0, "no demonstration left ungrouped"
+        assert len(group["members"]) == 4
+        assert len(set(group["true_tasks"])) == 1
+
+
+def test_all_framings_right(exp1_run):
+    assert exp1_run[1]["framing_accuracy"] == 1.0
+
+
+def test_selection_at_least_95_percent(exp1_run):
+    assert exp1_run[1]["selection_accuracy"] >= 0.95
+
+
+def test_all_twenty_reproductions_succeed(exp1_run):
+    rep = exp1_run[1]["reproduction"]
+    assert rep["n"] == 20
+    failed = [(r["test"], r["task"], r["failed"]) for r in rep["runs"] if not r["success"]]
+    assert rep["n_success"] == 20, failed
+
+
+def test_tracking_within_bounds(exp1_run):
+    t = exp1_run[1]["tracking"]
+    assert t["replay_rms_mm"] <= 1.0
+    assert t["reproduction_rms_mm"] <= 1.0
+
+
+def test_report_files_and_paper_learner_side_by_side(exp1_run):
+    out, report = exp1_run
+    saved = json.loads((out / "report.json").read_text())
+    for key in ("ari", "n_groups", "tasks_recovered", "n_tasks"):
+        assert key in saved["grouping"] and key in saved["paper"]["grouping"]
+    for key in ("framing_accuracy", "selection_accuracy"):
+        assert key in saved and key in saved["paper"]
+    assert {"success_rate", "per_task"} <= set(saved["reproduction"])
+    assert {"replay_rms_mm", "reproduction_rms_mm"} <= set(saved["tracking"])
+    assert saved["timing_s"]["total"] > 0
+    md = (out / "report.md").read_text()
+    assert "paper learner" in md and "default learner" in md
+    for fig in report["figures"]:
+        assert (out / "figures" / fig).stat().st_size > 10_000
+    assert (out / "dataset" / "manifest.json").exists()
+    assert not (out / "videos").exists()
