@@ -80,7 +80,9 @@ def learn(
 ) -> LearnerResult:
     """Perception of the context, then the learner, then group selection for the tests."""
     t0 = time.perf_counter()
-    enc = ContextEncoder(SPEECH_PROTOTYPES[variant], GESTURE_PROTOTYPES[variant], spec.seed)
+    enc = ContextEncoder(
+        SPEECH_PROTOTYPES[variant], GESTURE_PROTOTYPES[variant], spec.framings, spec.seed
+    )
     needs_gesture = any(ep.gesture is not None for ep in demos + tests)
     enc.fit(speech_waves, demos[0].sample_rate, gesture_episode if needs_gesture else None)
     cd, ct = enc.transform(demos), enc.transform(tests)

@@ -15,11 +15,13 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def contexts(exp1_episodes, exp1_speech_episode):
+def contexts(exp1_episodes, exp1_speech_episode, exp1_spec):
+    exp1_spec_framings = exp1_spec.framings
     demos, tests = exp1_episodes
     out = {}
     for variant in ("default", "paper"):
-        enc = ContextEncoder(SPEECH_PROTOTYPES[variant], 3, 0).fit(exp1_speech_episode, 22050)
+        enc = ContextEncoder(SPEECH_PROTOTYPES[variant], 3, exp1_spec_framings, 0)
+        enc.fit(exp1_speech_episode, 22050)
         out[variant] = enc.transform(demos), enc.transform(tests)
     return out
 

@@ -29,7 +29,14 @@ from gavagai.perception.framings import get_framing
 
 #: How much of the context a framing depends on: the default grouping's tie-break
 #: between framings the data cannot tell apart (prefer the simpler explanation).
-FRAMING_COMPLEXITY = {"robot": 0.0, "object": 1.0, "start": 1.0, "robot+object": 2.0}
+FRAMING_COMPLEXITY = {
+    "robot": 0.0,
+    "object": 1.0,
+    "start": 1.0,
+    "robot+object": 2.0,
+    "start-origin": 2.0,
+    "start-object": 3.0,
+}
 
 #: Speech prototypes per learner: the paper's 3-D projection merges word means
 #: within 0.03 of each other; 16 prototypes separate them (reference notes:
@@ -171,6 +178,13 @@ class Learner:
         make the local regression slopes explode with the near-zero ridge the
         paper learner keeps; 0.05 keeps predictions at a test start within the
         neighbours' velocities (``docs/learners.md``).
+    max_gap : float or None
+        The default learner's similarity counts a point whose nearest point in the
+        other demonstration is farther than this (paper units) as unexplained
+        (chance level) instead of comparing directions with a far-away point:
+        without a distance limit a straight push looks like any straight segment
+        anywhere (reference notes; here: experiment 2's reaches and pushes merge
+        in the start-origin framing).
     grouping : estimator or None
         Replaces the variant's grouping (an object with ``fit(Delta)``,
         ``labels_``, ``n_groups_``, ``framings_``): for ablations.
@@ -185,6 +199,7 @@ class Learner:
         n_components: int = 2,
         reg: float = 0.05,
         grouping=None,
+        max_gap: float | None = 0.5,
         random_state=None,
     ) -> None:
         if variant not in ("default", "paper"):
@@ -195,6 +210,7 @@ class Learner:
         self.n_components = n_components
         self.reg = reg
         self.grouping = grouping
+        self.max_gap = max_gap
         self.random_state = random_state
 
     # -- learning -----------------------------------------------------------
@@ -212,7 +228,10 @@ class Learner:
             raise ValueError("one context vector per demonstration")
         states, vels = self._framed(demos)
         paper = self.variant == "paper"
-        self.delta_ = similarity_tensor(states, vels, "min" if paper else "max")
+        if paper:
+            self.delta_ = similarity_tensor(states, vels, "min")
+        else:
+            self.delta_ = similarity_tensor(states, vels, "max", max_gap=self.max_gap)
         if self.grouping is not None:
             import copy
 

@@ -2,8 +2,11 @@
 
 The learner perceives the object's position, the hand's start, the sound the
 microphone heard and (when the experiment has gestures) the gesture, and turns
-them into one vector: positions as they are, the sound through MFCC + DTW to
-speech prototypes, the gesture through DTW to gesture prototypes. It is *not*
+them into one vector: the object's position; the hand's start seen in every
+candidate framing (as the paper's posH_f: "perceived in several systems of
+coordinates"), so that a trigger such as "the hand starts far from (0, 0)" is a
+plain coordinate in a start-to-target framing; the sound through MFCC + DTW to
+speech prototypes; the gesture through DTW to gesture prototypes. It is *not*
 told which part is linguistic: downstream code sees only a matrix, and the
 column names exist for the report's figures.
 """
@@ -15,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from gavagai.perception.audio import mfcc
+from gavagai.perception.framings import get_framing
 from gavagai.perception.projector import PrototypeProjector, gesture_features
 
 
@@ -27,15 +31,23 @@ class ContextEncoder:
         Dimension of the speech projection (the paper: 3).
     n_gesture_prototypes : int
         Dimension of the gesture projection (the paper: 3).
+    framings : sequence of str
+        The learner's candidate framings: the hand start is given in each one
+        that is not a concatenation (a concatenation repeats its parts).
     random_state : int or None
         Seeds the prototype search and the "no gesture" points.
     """
 
     def __init__(
-        self, n_speech_prototypes: int = 3, n_gesture_prototypes: int = 3, random_state=None
+        self,
+        n_speech_prototypes: int = 3,
+        n_gesture_prototypes: int = 3,
+        framings: Sequence[str] = ("robot",),
+        random_state=None,
     ) -> None:
         self.n_speech_prototypes = n_speech_prototypes
         self.n_gesture_prototypes = n_gesture_prototypes
+        self.framings = tuple(framings)
         self.random_state = random_state
 
     def fit(
@@ -51,7 +63,12 @@ class ContextEncoder:
             self.gesture_ = PrototypeProjector(
                 self.n_gesture_prototypes, random_state=self.random_state
             ).fit([gesture_features(g) for g in gesture_episode])
-        names = ["object.x", "object.y", "start.x", "start.y"]
+        self.start_framings_ = [f for f in self.framings if not get_framing(f).concat]
+        if "robot" not in self.start_framings_:
+            self.start_framings_.insert(0, "robot")
+        names = ["object.x", "object.y"]
+        for f in self.start_framings_:
+            names += [f"start@{f}.x", f"start@{f}.y"]
         names += [f"speech.{i}" for i in range(self.n_speech_prototypes)]
         if self.gesture_ is not None:
             names += [f"gesture.{i}" for i in range(self.n_gesture_prototypes)]
@@ -75,7 +92,11 @@ class ContextEncoder:
                 if ep.gesture is None:
                     gest[i] = self.no_gesture(ep.id)
         for i, ep in enumerate(episodes):
-            parts = [np.asarray(ep.object, float), np.asarray(ep.start, float), speech[i]]
+            obj, start = np.asarray(ep.object, float), np.asarray(ep.start, float)
+            parts = [obj]
+            for f in self.start_framings_:
+                parts.append(get_framing(f).states(start[None], obj, start)[0])
+            parts.append(speech[i])
             if gest is not None:
                 parts.append(gest[i])
             rows.append(np.concatenate(parts))

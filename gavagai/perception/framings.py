@@ -69,6 +69,42 @@ FRAMINGS: dict[str, Framing] = {
 FRAMINGS["robot+object"] = Framing("robot+object", concat=("robot", "object"))
 
 
+def _axes_towards_start(target: Callable[[np.ndarray, np.ndarray], np.ndarray]):
+    """Rows: the unit vector from ``target`` to the start, and its left normal."""
+
+    def axes(obj: np.ndarray, start: np.ndarray) -> np.ndarray:
+        d = np.asarray(start, float) - target(obj, start)
+        n = float(np.hypot(*d))
+        if n < 1e-9:  # start on the target: no direction to align with
+            return np.eye(2)
+        e1 = d / n
+        return np.array([e1, [-e1[1], e1[0]]])
+
+    return axes
+
+
+def _origin(obj: np.ndarray, start: np.ndarray) -> np.ndarray:
+    return np.zeros(2)
+
+
+def _object(obj: np.ndarray, start: np.ndarray) -> np.ndarray:
+    return np.asarray(obj, float)
+
+
+# Beyond the paper: a frame centred on a target with its first axis through the
+# hand's start. Reaching the target from any side is then the same movement
+# (along -x from (d, 0) to (0, 0)), which no translation framing can express: the
+# cure the paper itself names for its never-grouped task 7 ("a coordinate system
+# with one axis intersecting the starting position and the point (0, 0)").
+# General in the target: "start-origin" (the robot's (0, 0)), "start-object".
+FRAMINGS["start-origin"] = Framing(
+    "start-origin", origin=_origin, axes=_axes_towards_start(_origin)
+)
+FRAMINGS["start-object"] = Framing(
+    "start-object", origin=_object, axes=_axes_towards_start(_object)
+)
+
+
 def get_framing(name: str) -> Framing:
     try:
         return FRAMINGS[name]

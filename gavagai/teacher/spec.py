@@ -31,6 +31,7 @@ __all__ = [
     "LEARNERS",
     "RESPONSE_KINDS",
     "Box",
+    "Ring",
     "Circle",
     "Defaults",
     "ExperimentSpec",
@@ -52,9 +53,19 @@ __all__ = [
 #: Framings a spec may name, in the learner's coordinate systems: "robot" (absolute,
 #: the paper's f_1 / f_r), "object" (object-centred, f_2 / f_o), "start" (centred on
 #: the hand's start, f_s) and "robot+object" (the two concatenated, experiment 1's
-#: f_3). The one list of known framings: extend it with :func:`register_framing`
+#: f_3), and beyond the paper "start-origin" / "start-object" (centred on the
+#: robot's (0, 0) or on the object, first axis pointing to the hand's start: the
+#: paper's own suggested cure for its task 7; see gavagai.perception.framings).
+#: The one list of known framings: extend it with :func:`register_framing`
 #: (always read it as ``spec.FRAMINGS``, not through a copied name).
-FRAMINGS: tuple[str, ...] = ("robot", "object", "start", "robot+object")
+FRAMINGS: tuple[str, ...] = (
+    "robot",
+    "object",
+    "start",
+    "robot+object",
+    "start-origin",
+    "start-object",
+)
 
 #: Learner configurations: "default" (this project's choices) or "paper" (the
 #: paper's algorithm as printed, read as in the notes).
@@ -93,6 +104,53 @@ def register_framing(name: str) -> None:
 
 
 @dataclass(frozen=True)
+class Ring:
+    """An annulus ``radius[0] <= |p - center| <= radius[1]``, optionally limited to
+    the angles ``angle`` (degrees, counter-clockwise from +x), sampled uniformly in
+    area. For contexts such as "the hand starts far from (0, 0)", reached from any
+    side, which no box can express without covering the region near the robot."""
+
+    center: tuple[float, float]
+    radius: tuple[float, float]
+    angle: tuple[float, float] = (-180.0, 180.0)
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """One point drawn uniformly (by area) in the ring sector."""
+        r0, r1 = self.radius
+        r = np.sqrt(rng.uniform(r0**2, r1**2))
+        a = np.deg2rad(rng.uniform(*self.angle))
+        return np.asarray(self.center) + r * np.array([np.cos(a), np.sin(a)])
+
+    def contains(self, p) -> bool:
+        d = np.asarray(p, float) - self.center
+        r = float(np.hypot(*d))
+        a = float(np.degrees(np.arctan2(d[1], d[0])))
+        lo, hi = self.angle
+        in_angle = any(lo <= a + k * 360.0 <= hi for k in (-1, 0, 1))
+        return bool(self.radius[0] <= r <= self.radius[1] and in_angle)
+
+    def bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        r = self.radius[1]
+        return (self.center[0] - r, self.center[0] + r), (self.center[1] - r, self.center[1] + r)
+
+    def overlaps(self, other) -> bool:
+        """Conservative: the point sets may share points (checked on a fine sample)."""
+        return _regions_overlap(self, other)
+
+    @property
+    def center_point(self) -> np.ndarray:
+        return np.asarray(self.center, float)
+
+
+def _regions_overlap(a, b, n: int = 4000) -> bool:
+    """Whether two regions share area, by a deterministic dense sample of one of them."""
+    rng = np.random.default_rng(0)
+    return any(b.contains(a.sample(rng)) for _ in range(n)) or any(
+        a.contains(b.sample(rng)) for _ in range(n)
+    )
+
+
+@dataclass(frozen=True)
 class Box:
     """An axis-aligned region ``x[0] <= x <= x[1]``, ``y[0] <= y <= y[1]``, sampled uniformly."""
 
@@ -107,8 +165,10 @@ class Box:
         """Whether point ``p`` lies in the (closed) box."""
         return bool(self.x[0] <= p[0] <= self.x[1] and self.y[0] <= p[1] <= self.y[1])
 
-    def overlaps(self, other: Box) -> bool:
-        """Whether the two boxes share more than a boundary."""
+    def overlaps(self, other) -> bool:
+        """Whether the two regions share more than a boundary."""
+        if not isinstance(other, Box):
+            return _regions_overlap(self, other)
         return (
             self.x[0] < other.x[1]
             and other.x[0] < self.x[1]
@@ -380,8 +440,10 @@ class _Parser:
         return self.number(value, where, lo=0.0, lo_open=True)
 
     # -- composites
-    def box(self, value: Any, where: str) -> Box:
+    def box(self, value: Any, where: str) -> Box | Ring:
         d = self.table(value, where)
+        if "radius" in d or "center" in d:
+            return self.ring(d, where)
         self.keys(d, where, {"x", "y"}, required=("x", "y"))
         bounds = []
         for axis in ("x", "y"):
@@ -395,6 +457,25 @@ class _Parser:
                 raise self.fail(w, f"lo must be below hi, got [{pair[0]}, {pair[1]}]")
             bounds.append((lo, hi))
         return Box(*bounds)
+
+    def ring(self, d: dict, where: str) -> Ring:
+        self.keys(d, where, {"center", "radius", "angle"}, required=("center", "radius"))
+        pairs = {}
+        for key in ("center", "radius", "angle"):
+            if key not in d:
+                continue
+            w = f"{where}.{key}"
+            pair = d[key]
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise self.fail(w, f"expected two numbers, got {_show(pair)}")
+            pairs[key] = (self.number(pair[0], f"{w}[0]"), self.number(pair[1], f"{w}[1]"))
+        r0, r1 = pairs["radius"]
+        if not 0 <= r0 < r1:
+            raise self.fail(f"{where}.radius", f"need 0 <= inner < outer, got [{r0}, {r1}]")
+        a0, a1 = pairs.get("angle", (-180.0, 180.0))
+        if not a0 < a1 or a1 - a0 > 360:
+            raise self.fail(f"{where}.angle", f"need lo < hi within 360 degrees, got [{a0}, {a1}]")
+        return Ring(pairs["center"], (r0, r1), (a0, a1))
 
     def point(self, value: Any, where: str) -> Point:
         if isinstance(value, str):
