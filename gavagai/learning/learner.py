@@ -122,24 +122,28 @@ class GroupPolicy:
                 t = v / speed
                 centre = centre - (centre @ t) * t
             w = float(np.clip((d - self.tube_) / (2 * self.tube_), 0.0, 1.0))
-            v = (1 - w) * (v + self.spring * centre) + w * self.speed_ * nearest / max(d, 1e-12)
+            # Back to the data at the demonstrations' speed, slowing down as it gets
+            # close (a proportional approach: no overshoot and hunting).
+            back = min(self.speed_, self.spring * d) * nearest / max(d, 1e-12)
+            v = (1 - w) * (v + self.spring * centre) + w * back
         return self.framing.velocity_to_robot(v, obj, start)
 
 
-def _moving_span(velocity: np.ndarray, fraction: float = 0.1) -> slice:
+def _moving_span(velocity: np.ndarray, fraction: float = 0.1, keep_end: bool = True) -> slice:
     """The samples between the first and last time the hand moves.
 
-    A demonstration starts and ends at rest; those samples teach the policy
-    "stay still here", which at a reproduction's start (always at rest) holds the
-    hand back, and on a closed figure's last point makes a sink that stalls the
-    next lap. Leading and trailing samples slower than ``fraction`` of the
-    demonstration's top speed are left out of the default learner's policy data.
+    A demonstration starts at rest; those samples teach the policy "stay still
+    here", which at a reproduction's start (always at rest) holds the hand back.
+    Leading samples slower than ``fraction`` of the demonstration's top speed are
+    left out of the default learner's policy data. The final rest is kept
+    (``keep_end``): it is what teaches a reach or a push where to stop (without
+    it the hand overshoots the last demonstrated point and hunts around it).
     """
     speed = np.linalg.norm(velocity, axis=1)
     moving = np.flatnonzero(speed >= fraction * speed.max()) if speed.max() > 0 else []
     if len(moving) < 2:
         return slice(None)
-    return slice(int(moving[0]), int(moving[-1]) + 1)
+    return slice(int(moving[0]), None if keep_end else int(moving[-1]) + 1)
 
 
 def _tube_radius(states: Sequence[np.ndarray]) -> float:
@@ -159,7 +163,8 @@ def _tube_radius(states: Sequence[np.ndarray]) -> float:
     for i, s in enumerate(states):
         others = np.concatenate([x for j, x in enumerate(states) if j != i])
         d.append(cKDTree(others).query(s)[0])
-    return float(max(np.percentile(np.concatenate(d), 90), 1e-3))
+    # Floor: the hand's own size (0.1 units); tighter than that is no tube.
+    return float(max(np.percentile(np.concatenate(d), 90), 0.05))
 
 
 class Learner:
@@ -185,6 +190,13 @@ class Learner:
         without a distance limit a straight push looks like any straight segment
         anywhere (reference notes; here: experiment 2's reaches and pushes merge
         in the start-origin framing).
+    duration_margin : float
+        The default learner's reproductions last this many times the group's
+        median demonstration duration (the paper: the typical duration). A
+        reproduction starts from rest and leaves the start more gently than the
+        teacher did, so a reach or push cut at exactly the typical duration is
+        cut before it arrives; extra time at the end is spent at rest (open
+        figures) or on part of another lap (closed ones).
     grouping : estimator or None
         Replaces the variant's grouping (an object with ``fit(Delta)``,
         ``labels_``, ``n_groups_``, ``framings_``): for ablations.
@@ -200,6 +212,7 @@ class Learner:
         reg: float = 0.05,
         grouping=None,
         max_gap: float | None = 0.5,
+        duration_margin: float = 1.3,
         random_state=None,
     ) -> None:
         if variant not in ("default", "paper"):
@@ -211,6 +224,7 @@ class Learner:
         self.reg = reg
         self.grouping = grouping
         self.max_gap = max_gap
+        self.duration_margin = duration_margin
         self.random_state = random_state
 
     # -- learning -----------------------------------------------------------
@@ -274,7 +288,8 @@ class Learner:
                 member_vels = [vels[fi][m][keep[m]] for m in members]
                 policy = GroupPolicy(reg, self.group_framings_[g], member_states, member_vels)
             self.policies_.append(policy)
-            self.durations_.append(float(np.median([demos[m].duration for m in members])))
+            median = float(np.median([demos[m].duration for m in members]))
+            self.durations_.append(median * (1.0 if paper else self.duration_margin))
             self.contact_.append(
                 bool(np.median([demos[m].object_moved for m in members]) > CONTACT_DISPLACEMENT)
             )
