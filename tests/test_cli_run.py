@@ -30,7 +30,7 @@ framing = "object"
 [[tasks]]
 name = "box"
 speech = "point"
-response = { kind = "square", side = 1.0, corner = "center", at = [0.5, 0.0], direction = "cw", laps = 1 }
+response = { kind = "square", side = 1.0, corner = "center", at = [0.5, 0.0], laps = 1 }
 framing = "robot"
 """
 

@@ -197,6 +197,11 @@ class Learner:
         teacher did, so a reach or push cut at exactly the typical duration is
         cut before it arrives; extra time at the end is spent at rest (open
         figures) or on part of another lap (closed ones).
+    policy : {"default", "paper"} or None
+        How the groups' ILO-GMR policies are built (None: as ``variant``):
+        "paper" uses every sample, the near-zero ridge, no return to data and
+        the typical duration; "default" the choices documented above. For
+        measuring one stage's effect on the same groups.
     grouping : estimator or None
         Replaces the variant's grouping (an object with ``fit(Delta)``,
         ``labels_``, ``n_groups_``, ``framings_``): for ablations.
@@ -213,6 +218,7 @@ class Learner:
         grouping=None,
         max_gap: float | None = 0.5,
         duration_margin: float = 1.3,
+        policy: str | None = None,
         random_state=None,
     ) -> None:
         if variant not in ("default", "paper"):
@@ -225,6 +231,7 @@ class Learner:
         self.grouping = grouping
         self.max_gap = max_gap
         self.duration_margin = duration_margin
+        self.policy = policy
         self.random_state = random_state
 
     # -- learning -----------------------------------------------------------
@@ -267,21 +274,22 @@ class Learner:
         self.selector_ = (GaussianSelector() if paper else DiscriminantSelector()).fit(
             contexts, self.labels_
         )
+        paper_policy = (self.policy or self.variant) == "paper"
         self.policies_, self.durations_, self.contact_ = [], [], []
         for g in range(self.n_groups_):
             members = np.flatnonzero(self.labels_ == g)
             fi = self.framings.index(self.group_framings_[g])
-            keep = {m: slice(None) if paper else _moving_span(vels[fi][m]) for m in members}
+            keep = {m: slice(None) if paper_policy else _moving_span(vels[fi][m]) for m in members}
             X = np.concatenate([states[fi][m][keep[m]] for m in members])
             Y = np.concatenate([vels[fi][m][keep[m]] for m in members])
             reg = ILOGMR(
                 n_neighbors=self.n_neighbors,
                 n_components=self.n_components,
-                reg=1e-5 if paper else self.reg,
+                reg=1e-5 if paper_policy else self.reg,
                 scaling="isotropic",
                 random_state=self.random_state,
             ).fit(X, Y)
-            if paper:
+            if paper_policy:
                 policy = GroupPolicy(reg, self.group_framings_[g])
             else:
                 member_states = [states[fi][m][keep[m]] for m in members]
@@ -289,7 +297,7 @@ class Learner:
                 policy = GroupPolicy(reg, self.group_framings_[g], member_states, member_vels)
             self.policies_.append(policy)
             median = float(np.median([demos[m].duration for m in members]))
-            self.durations_.append(median * (1.0 if paper else self.duration_margin))
+            self.durations_.append(median * (1.0 if paper_policy else self.duration_margin))
             self.contact_.append(
                 bool(np.median([demos[m].object_moved for m in members]) > CONTACT_DISPLACEMENT)
             )
