@@ -299,21 +299,20 @@ def write_figures(folder: Path, spec, demos, tests, main, other, reps) -> list[s
                 title=f"Algorithm 1 memberships ({res.variant})",
             )
             names.append(f"memberships_{res.variant}.png")
-        figures.speech_projection(
-            folder / f"speech_{res.variant}.png",
-            np.concatenate([res.demo_contexts[:, speech_idx], res.test_contexts[:, speech_idx]]),
-            truth + [f"test {t.task}" for t in tests],
-            title=f"speech projection ({len(speech_idx)}-D; first 3 shown) - {res.variant}",
-        )
-        names.append(f"speech_{res.variant}.png")
-        if gest_idx:
-            figures.gesture_projection(
-                folder / f"gesture_{res.variant}.png",
-                np.concatenate([res.demo_contexts[:, gest_idx], res.test_contexts[:, gest_idx]]),
+        for channel, idx, draw in (
+            ("speech", speech_idx, figures.speech_projection),
+            ("gesture", gest_idx, figures.gesture_projection),
+        ):
+            if not idx:
+                continue
+            name = f"{channel}_{res.variant}.png"
+            draw(
+                folder / name,
+                np.concatenate([res.demo_contexts[:, idx], res.test_contexts[:, idx]]),
                 truth + [f"test {t.task}" for t in tests],
-                title=f"gesture projection - {res.variant}",
+                title=f"{channel} projection ({len(idx)}-D; first 3 shown) - {res.variant}",
             )
-            names.append(f"gesture_{res.variant}.png")
+            names.append(name)
     figures.context_channels(
         folder / "context.png",
         main.demo_contexts,
