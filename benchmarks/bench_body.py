@@ -13,10 +13,12 @@ from __future__ import annotations
 import json
 import time
 
+# isort: off
+import gavagai  # noqa: F401  (must come first: selects the EGL backend before mujoco loads)
 import mujoco
 import numpy as np
 
-import gavagai  # noqa: F401  (selects the EGL backend before mujoco loads)
+# isort: on
 from gavagai.body.env import make_environment
 from gavagai.body.physics import MODEL_PATH
 from gavagai.body.render import VideoSettings, render_frames

@@ -60,7 +60,12 @@ class OperationalSpaceController:
         nv = model.nv
         self._jacp = np.zeros((3, nv))
         self._jdot = np.zeros((3, nv))
-        self._M = np.zeros((nv, nv))
+        self._minv_jt = np.zeros((2, nv))
+        self._u = np.zeros(nv)
+        self._mu = np.zeros(nv)
+        self._zero2 = np.zeros(2)
+        self._impulse_pending = False
+        self.last_reference = (np.zeros(2), np.zeros(2))
         self._body = model.site_bodyid[self.site_id]
         # Reference state (metres): position at the start of the period, velocity,
         # and the acceleration impulse still to apply on the next physics step.
@@ -78,6 +83,7 @@ class OperationalSpaceController:
         self.v = np.zeros(2)
         self.t_k = data.time
         self._a_impulse = np.zeros(2)
+        self._impulse_pending = False
         self._v_before = self.v
 
     def command(self, data: mujoco.MjData, velocity: np.ndarray) -> None:
@@ -88,6 +94,7 @@ class OperationalSpaceController:
         # The velocity change is a step: feed it forward as one physics step of
         # acceleration, so the reference stays exactly piecewise linear.
         self._a_impulse = (velocity - self.v) / self.model.opt.timestep
+        self._impulse_pending = True
         self._v_before = self.v
         self.v = velocity.copy()
 
@@ -101,32 +108,32 @@ class OperationalSpaceController:
         m, n = self.model, self.n
         x_ref, v_ref = self.reference(data.time)
         a_ref = self._a_impulse
-        if a_ref.any():
+        if self._impulse_pending:
             # MuJoCo integrates velocity before position, so one step of the
             # impulse lands exactly on the new line; until it has, the velocity
             # to damp towards is the old one.
             v_ref = self._v_before
-            self._a_impulse = np.zeros(2)
+            self._impulse_pending = False
+            self._a_impulse = self._zero2
+        self.last_reference = (x_ref, v_ref)
 
         mujoco.mj_jacSite(m, data, self._jacp, None, self.site_id)
         mujoco.mj_jacDot(m, data, self._jdot, None, data.site_xpos[self.site_id], self._body)
-        mujoco.mj_fullM(m, data, self._M)
-        J = self._jacp[:2, :n]
-        Jdot = self._jdot[:2, :n]
-        M = self._M[:n, :n]
-        q = data.qpos[:n]
+        jac = self._jacp[:2]
+        J = jac[:, :n]
         qd = data.qvel[:n]
-
         x = data.site_xpos[self.site_id, :2]
         v = J @ qd
         self.last_velocity = v
-        Minv = np.linalg.inv(M)
-        JMinv = J @ Minv
-        Lambda = _inv_sym2(JMinv @ J.T)
-        F = Lambda @ (a_ref + self.kp * (x_ref - x) + self.kd * (v_ref - v) - Jdot @ qd)
-        u = self.kn * (self.rest - q) - self.dn * qd
-        Mu = M @ u
-        tau_null = Mu - J.T @ (Lambda @ (J @ u))
+        # M^-1 J^T through MuJoCo's factorisation: no explicit inverse.
+        mujoco.mj_solveM(m, data, self._minv_jt, jac)
+        Lambda = _inv_sym2(self._minv_jt[:, :n] @ J.T)
+        jdot_qd = self._jdot[:2, :n] @ qd
+        F = Lambda @ (a_ref + self.kp * (x_ref - x) + self.kd * (v_ref - v) - jdot_qd)
+        u = self._u
+        u[:n] = self.kn * (self.rest - data.qpos[:n]) - self.dn * qd
+        mujoco.mj_mulM(m, data, self._mu, u)
+        tau_null = self._mu[:n] - J.T @ (Lambda @ (J @ u[:n]))
         return J.T @ F + tau_null + data.qfrc_bias[:n] - data.qfrc_passive[:n]
 
 

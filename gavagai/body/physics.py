@@ -135,7 +135,7 @@ class Physics(dm_mujoco.Physics):
                 # Invariant: d holds mj_step1 results for the current state.
                 d.ctrl[:3] = ctrl.torque(d)
                 if track is not None:
-                    x_ref, v_ref = ctrl.reference(d.time)
+                    x_ref, v_ref = ctrl.last_reference
                     x = d.site_xpos[self._site]
                     track.append(
                         (d.time, x[0], x[1], x_ref[0], x_ref[1], *ctrl.last_velocity, *v_ref)

@@ -47,7 +47,8 @@ def _make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Ren
             f"off-screen rendering with MUJOCO_GL={backend} failed ({exc}). Alternatives: "
             "MUJOCO_GL=egl (needs libEGL and Mesa or a GPU driver), MUJOCO_GL=osmesa "
             "(needs libosmesa6), MUJOCO_GL=glfw under a display (e.g. xvfb-run), or run "
-            "without video (--no-video)."
+            "without video (--no-video). The backend is fixed when mujoco is first imported: "
+            "set MUJOCO_GL in the environment, or import gavagai before mujoco."
         ) from exc
 
 
