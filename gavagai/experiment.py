@@ -106,10 +106,6 @@ def make_env(spec: ExperimentSpec):
     return make_environment(spec.control_rate_hz)
 
 
-def speech_prototype_episode(spec: ExperimentSpec) -> list[np.ndarray]:
-    return speech_episode(spec)
-
-
 # --------------------------------------------------------------------------- the run
 @dataclass
 class Reproduction:
@@ -248,7 +244,7 @@ def run_experiment(
         save_dataset(demos + tests, work / "dataset")
 
         t1 = time.perf_counter()
-        waves = speech_prototype_episode(spec)
+        waves = speech_episode(spec)
         gest_episode = gesture_prototype_episode(spec)
         results = {
             v: learn(spec, demos, tests, v, waves, gest_episode) for v in ("default", "paper")
