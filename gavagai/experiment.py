@@ -259,6 +259,11 @@ def run_experiment(
         t2 = time.perf_counter()
         reps = reproduce_tests(spec, demos, tests, main, env, bar)
         timing["reproduction"] = time.perf_counter() - t2
+        # The other learner reproduces the same tests too (no videos), so that the
+        # report compares reproduction success on the same contexts.
+        t2 = time.perf_counter()
+        reps_other = reproduce_tests(spec, demos, tests, other, env)
+        timing[f"reproduction.{other.variant}"] = time.perf_counter() - t2
 
         evals = {v: evaluate_learner(spec, demos, tests, r) for v, r in results.items()}
         tracking_replay = tracking_report(replays)
@@ -266,10 +271,20 @@ def run_experiment(
 
         t3 = time.perf_counter()
         report = report_mod.build_report(
-            spec, demos, tests, main, other, evals, reps, tracking_replay, tracking_repro, timing
+            spec,
+            demos,
+            tests,
+            main,
+            other,
+            evals,
+            reps,
+            tracking_replay,
+            tracking_repro,
+            timing,
+            reps_other,
         )
         report["figures"] = report_mod.write_figures(
-            work / "figures", spec, demos, tests, main, other, reps
+            work / "figures", spec, demos, tests, main, other, reps, reps_other
         )
         if video:
             report_mod.write_videos(work / "videos", spec, reps, main, bar)

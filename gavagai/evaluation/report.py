@@ -38,14 +38,44 @@ def _jsonable(x):
     return x
 
 
-def build_report(
-    spec, demos, tests, main, other, evals, reps, tracking_replay, tracking_repro, timing
-):
+def _reproduction_summary(reps, result, group_tasks) -> dict:
     from gavagai.evaluation import metrics
 
-    ev_main, ev_other = evals[main.variant], evals[other.variant]
     table = metrics.success_table([{"task": r.test.task, **r.success} for r in reps])
     n_success = sum(bool(r.success["success"]) for r in reps)
+    return {
+        "success_rate": n_success / max(len(reps), 1),
+        "n_success": n_success,
+        "n": len(reps),
+        "per_task": table["per_task"],
+        "runs": [
+            {
+                "test": r.test.id,
+                "task": r.test.task,
+                "group": r.group,
+                "group_task": group_tasks.get(str(r.group)),
+                "framing": result.learner.group_framings_[r.group],
+                **r.success,
+            }
+            for r in reps
+        ],
+    }
+
+
+def build_report(
+    spec,
+    demos,
+    tests,
+    main,
+    other,
+    evals,
+    reps,
+    tracking_replay,
+    tracking_repro,
+    timing,
+    reps_other=None,
+):
+    ev_main, ev_other = evals[main.variant], evals[other.variant]
     report = {
         "experiment": spec.name,
         "seed": spec.seed,
@@ -59,23 +89,7 @@ def build_report(
         "selection_accuracy": ev_main["selection_accuracy"],
         "selection_per_task": ev_main["selection_per_task"],
         "groups": _groups(main, demos),
-        "reproduction": {
-            "success_rate": n_success / max(len(reps), 1),
-            "n_success": n_success,
-            "n": len(reps),
-            "per_task": table["per_task"],
-            "runs": [
-                {
-                    "test": r.test.id,
-                    "task": r.test.task,
-                    "group": r.group,
-                    "group_task": ev_main["group_tasks"].get(str(r.group)),
-                    "framing": main.learner.group_framings_[r.group],
-                    **r.success,
-                }
-                for r in reps
-            ],
-        },
+        "reproduction": _reproduction_summary(reps, main, ev_main["group_tasks"]),
         "tracking": {
             "replay_rms_mm": tracking_replay["overall"].get("position_rms_mm"),
             "replay_max_mm": tracking_replay["overall"].get("position_max_mm"),
@@ -91,6 +105,11 @@ def build_report(
             "selection_accuracy": ev_other["selection_accuracy"],
             "selection_per_task": ev_other["selection_per_task"],
             "groups": _groups(other, demos),
+            **(
+                {"reproduction": _reproduction_summary(reps_other, other, ev_other["group_tasks"])}
+                if reps_other is not None
+                else {}
+            ),
         },
         "paper_reports": PAPER_REPORTS.get(spec.name, ""),
         "timing_s": timing,
@@ -160,7 +179,12 @@ def report_markdown(report: dict) -> str:
         f"| group selection | {_fmt(report['selection_accuracy'], True)} | "
         f"{_fmt(o['selection_accuracy'], True)} |",
         f"| reproduction success | {report['reproduction']['n_success']}/"
-        f"{report['reproduction']['n']} | (not run) |",
+        f"{report['reproduction']['n']} | "
+        + (
+            f"{o['reproduction']['n_success']}/{o['reproduction']['n']} |"
+            if "reproduction" in o
+            else "(not run) |"
+        ),
         "",
     ]
     if report.get("paper_reports"):
@@ -244,7 +268,9 @@ def write_report(folder: Path, report: dict) -> None:
     (folder / "report.md").write_text(report_markdown(report))
 
 
-def write_figures(folder: Path, spec, demos, tests, main, other, reps) -> list[str]:
+def write_figures(
+    folder: Path, spec, demos, tests, main, other, reps, reps_other=None
+) -> list[str]:
     from gavagai.evaluation import figures
     from gavagai.perception.framings import get_framing
     from gavagai.teacher.responses import nominal_shape
@@ -321,30 +347,35 @@ def write_figures(folder: Path, spec, demos, tests, main, other, reps) -> list[s
         title="context dimensions of the demonstrations (coloured by true task)",
     )
     names.append("context.png")
-    runs = []
-    for r in reps:
-        task = spec.task(r.test.task)
-        ghost = nominal_shape(task.response, r.test.start, r.test.object)
-        runs.append(
-            {
-                "task": r.test.task,
-                "hand": r.run.hand,
-                "object0": r.test.object,
-                "object_final": r.run.object[-1],
-                "start": r.test.start,
-                "selected": f"group {r.group}",
-                "framing": main.learner.group_framings_[r.group],
-                "success": bool(r.success["success"]),
-                "ghost": ghost,
-            }
+    for res, rs, fname in (
+        (main, reps, "reproductions.png"),
+        (other, reps_other, f"reproductions_{other.variant}.png"),
+    ):
+        if rs is None:
+            continue
+        runs = []
+        for r in rs:
+            task = spec.task(r.test.task)
+            runs.append(
+                {
+                    "task": r.test.task,
+                    "hand": r.run.hand,
+                    "object0": r.test.object,
+                    "object_final": r.run.object[-1],
+                    "start": r.test.start,
+                    "selected": f"group {r.group}",
+                    "framing": res.learner.group_framings_[r.group],
+                    "success": bool(r.success["success"]),
+                    "ghost": nominal_shape(task.response, r.test.start, r.test.object),
+                }
+            )
+        figures.reproductions(
+            folder / fname,
+            runs,
+            task_order=list(spec.task_names),
+            title=f"{spec.name}: reproductions ({res.variant} learner)",
         )
-    figures.reproductions(
-        folder / "reproductions.png",
-        runs,
-        task_order=list(spec.task_names),
-        title=f"{spec.name}: reproductions ({main.variant} learner)",
-    )
-    names.append("reproductions.png")
+        names.append(fname)
     return names
 
 
