@@ -414,6 +414,8 @@ def sweep_row(report: dict) -> dict:
             "selection_accuracy": r["selection_accuracy"],
         }
     row[report["learner"]]["reproduction_success"] = report["reproduction"]["success_rate"]
+    if "reproduction" in report[other]:
+        row[other]["reproduction_success"] = report[other]["reproduction"]["success_rate"]
     row["per_task_recovered"] = {t: bool(v) for t, v in report["grouping"]["per_task"].items()}
     return row
 
@@ -425,8 +427,9 @@ def sweep_markdown(name: str, rows: list[dict]) -> str:
         "Both learners on the same demonstrations of each seed (`gavagai sweep`).",
         "",
         "| seed | default ARI | default tasks | default framing | default selection | "
-        "default reproduction | paper ARI | paper tasks | paper framing | paper selection |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "default reproduction | paper ARI | paper tasks | paper framing | paper selection | "
+        "paper reproduction |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         d, p = r["default"], r["paper"]
@@ -435,11 +438,12 @@ def sweep_markdown(name: str, rows: list[dict]) -> str:
             f"{100 * d['framing_accuracy']:.0f}% | {100 * d['selection_accuracy']:.0f}% | "
             f"{100 * d.get('reproduction_success', float('nan')):.0f}% | {p['ari']:.3f} | "
             f"{p['tasks_recovered']}/{p['n_tasks']} | {100 * p['framing_accuracy']:.0f}% | "
-            f"{100 * p['selection_accuracy']:.0f}% |"
+            f"{100 * p['selection_accuracy']:.0f}% | "
+            f"{100 * p.get('reproduction_success', float('nan')):.0f}% |"
         )
 
     def mean(k, who):
-        return float(np.mean([r[who][k] for r in rows]))
+        return float(np.mean([r[who].get(k, np.nan) for r in rows]))
 
     n_all = {
         w: sum(r[w]["tasks_recovered"] == r[w]["n_tasks"] for r in rows)
@@ -452,7 +456,8 @@ def sweep_markdown(name: str, rows: list[dict]) -> str:
         f"{100 * mean('reproduction_success', 'default'):.0f}% | {mean('ari', 'paper'):.3f} | "
         f"{mean('tasks_recovered', 'paper'):.2f} | "
         f"{100 * mean('framing_accuracy', 'paper'):.0f}% | "
-        f"{100 * mean('selection_accuracy', 'paper'):.0f}% |",
+        f"{100 * mean('selection_accuracy', 'paper'):.0f}% | "
+        f"{100 * mean('reproduction_success', 'paper'):.0f}% |",
         "",
         f"All tasks recovered: default in {n_all['default']} of {len(rows)} seeds, paper in "
         f"{n_all['paper']} of {len(rows)}.",
