@@ -353,3 +353,25 @@ def test_the_examples_in_the_docs_are_valid_specs():
     assert len(blocks) >= 2
     for block in blocks:
         assert parse_spec(tomllib.loads(block), "docs/spec.md").tasks
+
+
+def test_ring_region_parses_samples_inside_and_reports_bad_values(tmp_path):
+    import numpy as np
+
+    from gavagai.teacher.spec import Ring, load_spec
+
+    spec = load_spec("experiments/exp2.toml")
+    ring = spec.task("7-reach").start
+    assert isinstance(ring, Ring)
+    rng = np.random.default_rng(0)
+    pts = np.array([ring.sample(rng) for _ in range(500)])
+    r = np.hypot(*pts.T)
+    assert r.min() >= 2.0 and r.max() <= 2.6
+    angles = np.degrees(np.arctan2(pts[:, 1], pts[:, 0]))
+    assert not ((angles < -60) & (angles > -120)).any()  # the robot's side stays empty
+    assert all(ring.contains(p) for p in pts)
+    text = open("experiments/exp2.toml").read()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("radius = [2.0, 2.6]", "radius = [2.6, 2.0]"))
+    with pytest.raises(InputError, match=r"tasks\[6\]\.start\.radius"):
+        load_spec(bad)
