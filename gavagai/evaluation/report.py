@@ -189,6 +189,12 @@ def report_markdown(report: dict) -> str:
     ]
     if report.get("paper_reports"):
         lines += [f"The paper reports: {report['paper_reports']}.", ""]
+    lines += [
+        "The paper learner is Algorithm 1 and the per-dimension Gaussian selection with "
+        "the readings listed in docs/learners.md; the default learner's changes and the "
+        "measurements behind them are listed there too.",
+        "",
+    ]
     lines += ["## Groups", ""]
     for name, groups in ((main, report["groups"]), (other, o["groups"])):
         lines += [
