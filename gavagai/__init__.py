@@ -13,12 +13,8 @@ import os
 # Off-screen rendering needs its GL backend chosen before mujoco is first
 # imported; EGL works headless (Mesa llvmpipe). A user's own choice wins.
 os.environ.setdefault("MUJOCO_GL", "egl")
-os.environ.setdefault(
-    "PYOPENGL_PLATFORM",
-    os.environ["MUJOCO_GL"] if os.environ["MUJOCO_GL"] in ("egl", "osmesa") else "",
-)
-if not os.environ["PYOPENGL_PLATFORM"]:
-    del os.environ["PYOPENGL_PLATFORM"]
+if os.environ["MUJOCO_GL"] in ("egl", "osmesa"):
+    os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 __version__ = "0.1.0"
 
