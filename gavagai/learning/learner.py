@@ -74,8 +74,8 @@ class GroupPolicy:
     the nearest demonstrated state. It happens at every start of an object- or
     start-framed task whose context puts the start somewhere no demonstration
     began: the paper's reproductions of such tasks drift (measured in
-    ``docs/learners.md``). Within the "tube" of the demonstrations (the typical
-    distance between corresponding points of different demonstrations) the
+    ``docs/learners.md``). Within the "tube" of the demonstrations (their spread:
+    see :func:`_tube_radius`) the
     policy is ILO-GMR plus a weak spring (``spring``, 1/s), across the direction
     of motion, towards the middle of the nearest demonstrated states; it stops
     the slow outward or inward drift of closed figures (corners overshot lap
@@ -130,7 +130,7 @@ class GroupPolicy:
 
 
 def _moving_span(velocity: np.ndarray, fraction: float = 0.1, keep_end: bool = True) -> slice:
-    """The samples between the first and last time the hand moves.
+    """The samples from the first time the hand moves (to the last, or to the end).
 
     A demonstration starts at rest; those samples teach the policy "stay still
     here", which at a reproduction's start (always at rest) holds the hand back.
