@@ -129,17 +129,9 @@ class Ring:
         in_angle = any(lo <= a + k * 360.0 <= hi for k in (-1, 0, 1))
         return bool(self.radius[0] <= r <= self.radius[1] and in_angle)
 
-    def bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
-        r = self.radius[1]
-        return (self.center[0] - r, self.center[0] + r), (self.center[1] - r, self.center[1] + r)
-
     def overlaps(self, other) -> bool:
         """Conservative: the point sets may share points (checked on a fine sample)."""
         return _regions_overlap(self, other)
-
-    @property
-    def center_point(self) -> np.ndarray:
-        return np.asarray(self.center, float)
 
 
 def _regions_overlap(a, b, n: int = 4000) -> bool:
