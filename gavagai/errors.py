@@ -17,9 +17,8 @@ class InputError(ValueError):
         self.source = None if source is None else str(source)
         self.field = field
         self.problem = problem
-        where = self.source or "<input>"
-        if field:
-            where += f": {field}"
+        # A flag names itself: "--rate: ..."; a file field: "spec.toml: tasks[0].gesture: ...".
+        where = ": ".join(p for p in (self.source, field) if p) or "<input>"
         super().__init__(f"{where}: {problem}")
 
 

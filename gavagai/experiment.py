@@ -204,23 +204,19 @@ def run_experiment(
     demonstrations and tests are read from it instead of made by the teacher;
     demonstrations not yet replayed through the body are replayed.
     """
-    import os
-    import shutil
-    import tempfile
     from pathlib import Path
 
     from tqdm import tqdm
 
     from gavagai.evaluation import report as report_mod
     from gavagai.evaluation.tracking import tracking_report
+    from gavagai.io import work_folder
     from gavagai.teacher.dataset import save_dataset
     from gavagai.teacher.demos import make_episodes
 
     out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}."))
     timing = {}
-    try:
+    with work_folder(out_dir, "run") as work:
         t0 = time.perf_counter()
         if dataset is None:
             demos, tests = make_episodes(spec)
@@ -293,17 +289,6 @@ def run_experiment(
         report["timing_s"] = {k: round(v, 3) for k, v in timing.items()}
         report_mod.write_report(work, report)
         bar.close()
-        # Swap the finished output in.
-        if out_dir.exists():
-            old = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.old."))
-            os.replace(out_dir, old / "x")
-            os.replace(work, out_dir)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(work, out_dir)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
     return report
 
 

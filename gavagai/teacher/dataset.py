@@ -91,16 +91,24 @@ def _xy(value, src, field) -> np.ndarray:
     return a
 
 
-def load_dataset(folder: str | Path) -> list[Episode]:
-    """Read a dataset folder; every problem names the file and field."""
-    folder = Path(folder)
+#: Longest utterance a record may hold (seconds): a word or two, not a recording session.
+MAX_AUDIO_S = 30.0
+
+
+def _read_manifest(folder: Path) -> tuple[Path, list]:
+    if not folder.is_dir():
+        raise InputError(folder, None, "not a folder: a dataset is a folder with manifest.json")
     mpath = folder / "manifest.json"
     try:
-        manifest = json.loads(mpath.read_text())
+        manifest = json.loads(mpath.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise InputError(mpath, None, "no such file: not a dataset folder") from None
-    except json.JSONDecodeError as exc:
+    except UnicodeDecodeError:
+        raise InputError(mpath, None, "not UTF-8 text") from None
+    except (OSError, json.JSONDecodeError) as exc:
         raise InputError(mpath, None, f"not valid JSON ({exc})") from None
+    if not isinstance(manifest, dict):
+        raise InputError(mpath, None, f"expected a JSON object, got {type(manifest).__name__}")
     if manifest.get("format") != FORMAT:
         raise InputError(mpath, "format", f"expected {FORMAT!r}, got {manifest.get('format')!r}")
     if manifest.get("version") != VERSION:
@@ -108,69 +116,180 @@ def load_dataset(folder: str | Path) -> list[Episode]:
     records = manifest.get("records")
     if not isinstance(records, list) or not records:
         raise InputError(mpath, "records", "expected a non-empty list")
-    episodes, seen = [], set()
-    for i, rec in enumerate(records):
-        where = f"records[{i}]"
-        for key in ("id", "role", "object", "start", "audio"):
-            if key not in rec:
-                raise InputError(mpath, f"{where}.{key}", "missing")
-        if rec["id"] in seen:
-            raise InputError(mpath, f"{where}.id", f"duplicate id {rec['id']!r}")
-        seen.add(rec["id"])
-        if rec["role"] not in ("demo", "test"):
-            raise InputError(
-                mpath, f"{where}.role", f"expected 'demo' or 'test', got {rec['role']!r}"
-            )
-        apath = folder / rec["audio"]
-        try:
-            audio, sr = sf.read(apath, dtype="int16", always_2d=True)
-            audio = (audio.astype(np.float32) / 32767).astype(np.float32)
-        except Exception as exc:
-            raise InputError(apath, None, f"cannot read audio ({exc})") from None
-        ep = Episode(
-            id=str(rec["id"]),
-            role=rec["role"],
-            task=str(rec.get("task", "")),
-            object=_xy(rec["object"], mpath, f"{where}.object"),
-            start=_xy(rec["start"], mpath, f"{where}.start"),
-            audio=audio.mean(axis=1),
-            sample_rate=int(sr),
-            object_contact=bool(rec.get("object_contact", False)),
+    return mpath, records
+
+
+def _member(folder: Path, value, mpath: Path, field: str, suffix: str) -> Path:
+    """A file named by the manifest: relative, inside the dataset folder, the right suffix."""
+    if not isinstance(value, str) or not value:
+        raise InputError(
+            mpath, field, f"expected a file name relative to the folder, got {value!r}"
         )
-        if rec.get("path"):
-            ppath = folder / rec["path"]
-            try:
-                with np.load(ppath) as z:
-                    ep.path_t, ep.path_xy = np.asarray(z["t"], float), np.asarray(z["xy"], float)
-                    ep.perceived = {
-                        k: np.asarray(z[f"perceived_{k}"])
-                        for k in _PERCEIVED
-                        if f"perceived_{k}" in z
-                    }
-            except KeyError as exc:
-                raise InputError(ppath, str(exc).strip("'"), "missing array") from None
-            except Exception as exc:
-                raise InputError(ppath, None, f"cannot read ({exc})") from None
-            if (
-                ep.path_xy.ndim != 2
-                or ep.path_xy.shape[1:] != (2,)
-                or len(ep.path_xy) != len(ep.path_t)
-            ):
-                raise InputError(
-                    ppath, "xy", f"shape {ep.path_xy.shape}: expected (N, 2) matching t"
-                )
-            validate_path(ep.path_t, ep.path_xy, ppath)
-        elif ep.role == "demo":
-            raise InputError(mpath, f"{where}.path", "a demonstration needs a hand path")
-        if rec.get("gesture"):
-            gpath = folder / rec["gesture"]
-            try:
-                ep.gesture = np.asarray(np.load(gpath), float)
-            except Exception as exc:
-                raise InputError(gpath, None, f"cannot read ({exc})") from None
-            if ep.gesture.ndim != 2 or ep.gesture.shape[1] != 2 or len(ep.gesture) < 2:
-                raise InputError(
-                    gpath, None, f"gesture shape {ep.gesture.shape}: expected (N>=2, 2)"
-                )
-        episodes.append(ep)
+    path = (folder / value).resolve()
+    if Path(value).is_absolute() or folder.resolve() not in path.parents:
+        raise InputError(mpath, field, f"{value!r} is outside the dataset folder")
+    if path.suffix.lower() != suffix:
+        raise InputError(mpath, field, f"{value!r}: expected a {suffix} file")
+    return path
+
+
+def _riff_truncated(path: Path) -> bool:
+    """Whether a RIFF/WAVE file's data chunk claims more bytes than the file holds.
+
+    libsndfile silently reads what is there, so a half-copied file would pass.
+    """
+    import struct
+
+    with open(path, "rb") as f:
+        head = f.read(12)
+        if head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+            return False
+        size = path.stat().st_size
+        while True:
+            chunk = f.read(8)
+            if len(chunk) < 8:
+                return False
+            cid, n = chunk[:4], struct.unpack("<I", chunk[4:])[0]
+            if cid == b"data":
+                return f.tell() + n > size
+            f.seek(n + (n & 1), 1)
+
+
+def _read_audio(path: Path) -> np.ndarray:
+    """Any common WAV layout (8-32-bit PCM or float, mono or more channels, any rate),
+    mixed to mono and resampled to the teacher's rate; anything else refused."""
+    import librosa
+
+    from gavagai.teacher.speech import SAMPLE_RATE
+
+    try:
+        info = sf.info(path)
+        if info.subtype == "PCM_16":  # as save_dataset wrote it: exact round trip
+            pcm, sr = sf.read(path, dtype="int16", always_2d=True)
+            audio = pcm.astype(np.float32) / 32767
+        else:
+            audio, sr = sf.read(path, dtype="float32", always_2d=True)
+    except Exception as exc:
+        raise InputError(path, None, f"cannot read audio ({exc})") from None
+    if len(audio) < info.frames or _riff_truncated(path):
+        raise InputError(path, None, "truncated: the file is shorter than its header says")
+    if not len(audio) or not np.isfinite(audio).all():
+        raise InputError(path, None, "empty, or holds NaN or infinite samples")
+    if len(audio) > MAX_AUDIO_S * sr:
+        raise InputError(path, None, f"{len(audio) / sr:.1f} s long; at most {MAX_AUDIO_S:g} s")
+    wave = np.clip(audio.mean(axis=1), -1.0, 1.0)
+    if sr != SAMPLE_RATE:
+        wave = librosa.resample(wave, orig_sr=sr, target_sr=SAMPLE_RATE)
+    return wave.astype(np.float32)
+
+
+def _array(z, key: str, path: Path, shape: tuple) -> np.ndarray:
+    """Array ``key`` of an ``.npz``: finite floats of the given shape (-1: any length)."""
+    if key not in z:
+        raise InputError(path, key, "missing array")
+    try:
+        a = np.asarray(z[key], dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(path, key, f"not numbers ({exc})") from None
+    if a.ndim != len(shape) or any(s not in (-1, n) for s, n in zip(shape, a.shape, strict=True)):
+        raise InputError(path, key, f"shape {a.shape}: expected {shape} (-1: any)")
+    if not np.isfinite(a).all():
+        raise InputError(path, key, "holds NaN or infinite values")
+    return a
+
+
+def _read_path(ep: Episode, ppath: Path, reachable) -> None:
+    try:
+        z = np.load(ppath, allow_pickle=False)
+    except Exception as exc:
+        raise InputError(ppath, None, f"cannot read ({exc})") from None
+    with z:
+        ep.path_t = _array(z, "t", ppath, (-1,))
+        ep.path_xy = _array(z, "xy", ppath, (len(ep.path_t), 2))
+        perceived = [k for k in _PERCEIVED if f"perceived_{k}" in z]
+        if perceived:
+            n = len(_array(z, "perceived_t", ppath, (-1,)))
+            ep.perceived = {
+                k: _array(z, f"perceived_{k}", ppath, (n,) if k == "t" else (n, 2))
+                for k in _PERCEIVED
+            }
+    validate_path(ep.path_t, ep.path_xy, ppath)
+    bad = np.flatnonzero(~reachable(ep.path_xy))
+    if len(bad):
+        x, y = ep.path_xy[bad[0]]
+        raise InputError(
+            ppath, f"xy[{bad[0]}]", f"({x:g}, {y:g}) is out of the arm's reach (paper units)"
+        )
+
+
+def _read_gesture(gpath: Path) -> np.ndarray:
+    try:
+        g = np.asarray(np.load(gpath, allow_pickle=False), float)
+    except Exception as exc:
+        raise InputError(gpath, None, f"cannot read ({exc})") from None
+    if g.ndim != 2 or g.shape[1] != 2 or len(g) < 2 or not np.isfinite(g).all():
+        raise InputError(gpath, None, f"gesture shape {g.shape}: expected finite (N>=2, 2)")
+    return g
+
+
+def _record(folder: Path, mpath: Path, rec, i: int, reachable) -> Episode:
+    from gavagai.io import is_safe_name
+    from gavagai.teacher.speech import SAMPLE_RATE
+
+    where = f"records[{i}]"
+    if not isinstance(rec, dict):
+        raise InputError(mpath, where, f"expected an object, got {type(rec).__name__}")
+    for key in ("id", "role", "object", "start", "audio"):
+        if key not in rec:
+            raise InputError(mpath, f"{where}.{key}", "missing")
+    if not isinstance(rec["id"], str) or not is_safe_name(rec["id"]):
+        raise InputError(
+            mpath, f"{where}.id", f"{rec['id']!r}: use letters, digits and _ . + - (at most 128)"
+        )
+    if rec["role"] not in ("demo", "test"):
+        raise InputError(mpath, f"{where}.role", f"expected 'demo' or 'test', got {rec['role']!r}")
+    ep = Episode(
+        id=rec["id"],
+        role=rec["role"],
+        task=str(rec.get("task", "")),
+        object=_xy(rec["object"], mpath, f"{where}.object"),
+        start=_xy(rec["start"], mpath, f"{where}.start"),
+        audio=_read_audio(_member(folder, rec["audio"], mpath, f"{where}.audio", ".wav")),
+        sample_rate=SAMPLE_RATE,
+        object_contact=bool(rec.get("object_contact", False)),
+    )
+    if rec.get("path"):
+        _read_path(ep, _member(folder, rec["path"], mpath, f"{where}.path", ".npz"), reachable)
+    elif ep.role == "demo":
+        raise InputError(mpath, f"{where}.path", "a demonstration needs a hand path")
+    if rec.get("gesture"):
+        ep.gesture = _read_gesture(
+            _member(folder, rec["gesture"], mpath, f"{where}.gesture", ".npy")
+        )
+    return ep
+
+
+def _reachable_fn():
+    from gavagai.body.physics import Physics
+
+    physics = Physics.load()
+    return lambda xy: np.array([physics.reachable(p) for p in xy])  # MERGE: reachable_mask
+
+
+def load_dataset(folder: str | Path) -> list[Episode]:
+    """Read and check a whole dataset folder; every problem names the file and field.
+
+    Audio comes back mono at the teacher's sample rate, whatever the WAV's layout.
+    """
+    folder = Path(folder)
+    mpath, records = _read_manifest(folder)
+    reachable = _reachable_fn()
+    episodes = [_record(folder, mpath, rec, i, reachable) for i, rec in enumerate(records)]
+    seen: dict[str, int] = {}
+    for i, ep in enumerate(episodes):
+        if ep.id in seen:
+            raise InputError(mpath, f"records[{i}].id", f"duplicate id {ep.id!r}")
+        seen[ep.id] = i
+    if not any(ep.role == "demo" for ep in episodes):
+        raise InputError(mpath, "records", "no demonstration (role 'demo') to learn from")
     return episodes

@@ -409,6 +409,19 @@ class _Parser:
             raise self.fail(where, "must not be empty")
         return text
 
+    def file_name(self, value: Any, where: str) -> str:
+        """A name that becomes a folder name (``renders/<name>/``): no path tricks."""
+        from gavagai.io import is_safe_name
+
+        text = self.name(value, where)
+        if not is_safe_name(text):
+            raise self.fail(
+                where,
+                f"{text!r} is not a plain name: use letters, digits and _ . + - "
+                "(no separators, no '..', not starting with a dot)",
+            )
+        return text
+
     def number(self, value: Any, where: str, *, lo=None, hi=None, lo_open=False) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(where, f"expected a number, got {_show(value)}")
@@ -583,7 +596,7 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
         raise p.fail(None, f"a spec is a table of keys, got {_show(data)}")
     p.keys(data, None, _TOP_KEYS, required=("name", "framings", "tasks"))
 
-    name = p.name(data["name"], "name")
+    name = p.file_name(data["name"], "name")
     description = p.string(data.get("description", ""), "description")
     seed = p.integer(data.get("seed", 0), "seed", lo=0)
     demos = p.integer(data.get("demos_per_task", 4), "demos_per_task", lo=2)

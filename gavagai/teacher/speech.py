@@ -122,6 +122,22 @@ def _on_samples(wav, n_samples, _events) -> int:
 _callback = _SynthCallback(_on_samples)
 
 
+def _private_folder() -> str:
+    """A temporary folder named after this process; those of dead processes are removed.
+
+    ``atexit`` removes ours on a normal exit, SIGINT or SIGTERM; after a SIGKILL
+    the next process that speaks cleans up.
+    """
+    from gavagai.io import process_alive
+
+    base = Path(tempfile.gettempdir())
+    for old in base.glob("gavagai-espeak-*-*"):
+        pid = old.name.split("-")[2]
+        if pid.isdigit() and old.is_dir() and not process_alive(int(pid)):
+            shutil.rmtree(old, ignore_errors=True)
+    return tempfile.mkdtemp(prefix=f"gavagai-espeak-{os.getpid()}-")
+
+
 def _library_paths() -> tuple[str, str]:
     """Private copy of libespeak-ng and the voice data path (made once, lazily).
 
@@ -135,7 +151,7 @@ def _library_paths() -> tuple[str, str]:
         except ImportError as exc:  # pragma: no cover - dependency is declared
             raise RuntimeError("speech synthesis needs the 'espeakng-loader' wheel") from exc
         data = espeakng_loader.get_data_path()
-        folder = tempfile.mkdtemp(prefix="gavagai-espeak-")
+        folder = _private_folder()
         lib = str(Path(folder) / "libespeak-ng-gavagai.so")
         shutil.copyfile(espeakng_loader.get_library_path(), lib)
         owner = os.getpid()

@@ -1,0 +1,5 @@
+import sys
+
+from gavagai.cli import main
+
+sys.exit(main())

@@ -1,0 +1,56 @@
+"""Checks of command-line flags shared by the commands: each refusal names the flag."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from gavagai.errors import InputError
+
+#: Video frame sizes accepted on the command line (H.264 yuv420p needs even sizes;
+#: 4096 x 4096 RGB frames are 48 MiB each, and frames stream to the encoder).
+VIDEO_SIZE = (16, 4096)
+#: Frame rates accepted (beyond 120 fps a 500 Hz simulation has no new state to show).
+VIDEO_FPS = (1, 120)
+
+
+def finite(value: float, flag: str, *, lo: float, hi: float) -> float:
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise InputError(None, flag, f"expected a number in [{lo:g}, {hi:g}], got {value!r}")
+    return value
+
+
+def control_rate(rate: float, physics_rate: float, flag: str = "--rate") -> float:
+    """A policy rate must divide the physics rate (500 Hz: 1, 2, 4, 5, ..., 250, 500)."""
+    finite(rate, flag, lo=1.0, hi=physics_rate)
+    ratio = physics_rate / rate
+    if abs(ratio - round(ratio)) > 1e-9:
+        raise InputError(
+            None, flag, f"{rate:g} Hz does not divide the physics rate {physics_rate:g} Hz"
+        )
+    return rate
+
+
+def video_settings(width: int, height: int, fps: int) -> None:
+    lo, hi = VIDEO_SIZE
+    for flag, v in (("--width", width), ("--height", height)):
+        if not (lo <= v <= hi) or v % 2:
+            raise InputError(
+                None, flag, f"expected an even number of pixels in [{lo}, {hi}], got {v}"
+            )
+    if not (VIDEO_FPS[0] <= fps <= VIDEO_FPS[1]):
+        raise InputError(None, "--fps", f"expected an integer in {list(VIDEO_FPS)}, got {fps}")
+
+
+def output_file(path: Path | None, flag: str, suffix: str, force: bool) -> None:
+    """An output file: the right suffix, not a folder, not overwritten unless forced."""
+    if path is None:
+        return
+    if path.suffix.lower() != suffix:
+        raise InputError(path, flag, f"expected a {suffix} file name")
+    if path.is_dir():
+        raise InputError(path, flag, "is a folder; expected a file name")
+    if path.parent.exists() and not path.parent.is_dir():
+        raise InputError(path, flag, f"{path.parent} is not a folder")
+    if path.exists() and not force:
+        raise InputError(path, flag, "exists; pass --force to overwrite it")

@@ -1,0 +1,94 @@
+"""``gavagai run SPEC``: an experiment end to end."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from gavagai.cli import command, flags
+
+#: Where outputs go by default: ``renders/<spec name>/``.
+RENDERS = Path("renders")
+
+
+def register(sub) -> None:
+    r = command(
+        sub,
+        "run",
+        cmd_run,
+        help="run an experiment spec end to end",
+        description="Teacher, body, perception, both learners, reproductions, report, figures "
+        "and videos for one experiment spec (see docs/spec.md).",
+    )
+    r.add_argument("spec", type=Path, help="experiment spec (TOML)")
+    r.add_argument("--seed", type=int, help="override the spec's seed (an integer >= 0)")
+    r.add_argument("--out", type=Path, help="output folder (default renders/<name>/)")
+    r.add_argument("--no-video", action="store_true", help="skip the reproduction videos")
+    r.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an existing output folder (only one that gavagai wrote)",
+    )
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument(
+        "--dataset",
+        type=Path,
+        help="learn from this dataset folder (docs/dataset.md) instead of the teacher",
+    )
+
+
+def load_run_spec(path: Path, seed: int | None):
+    """The spec with the ``--seed`` override applied and checked."""
+    from gavagai.teacher.spec import load_spec
+
+    spec = load_spec(path)
+    if seed is not None:
+        # TOML integers stop at 2**63 - 1: the flag takes what a spec can say.
+        flags.finite(seed, "--seed", lo=0, hi=2**63 - 1)
+        spec = dataclasses.replace(spec, seed=int(seed))
+    return spec
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from gavagai.experiment import run_experiment
+    from gavagai.io import check_output_folder
+
+    spec = load_run_spec(args.spec, args.seed)
+    out = args.out or RENDERS / spec.name
+    check_output_folder(out, force=args.force, uses=[args.spec, args.dataset])
+    if not args.no_video:
+        from gavagai.body.render import check_rendering
+
+        check_rendering()
+    if args.dataset is not None:
+        from gavagai.teacher.dataset import load_dataset
+
+        load_dataset(args.dataset)  # validate before anything is made
+    report = run_experiment(
+        spec, out, video=not args.no_video, show_progress=not args.quiet, dataset=args.dataset
+    )
+    _print_summary(spec, report)
+    print(
+        f"wrote {out}/report.md, report.json, figures/" + (", videos/" if not args.no_video else "")
+    )
+    return 0
+
+
+def _print_summary(spec, report: dict) -> None:
+    g = report["grouping"]
+    p = report["paper"] if report["learner"] == "default" else report["default"]
+    print(
+        f"{spec.name} (seed {spec.seed}, {report['learner']} learner): "
+        f"{g['n_groups']} groups, {g['tasks_recovered']}/{g['n_tasks']} tasks recovered "
+        f"(ARI {g['ari']:.3f}), framings {100 * report['framing_accuracy']:.0f}%, selection "
+        f"{100 * report['selection_accuracy']:.0f}%, reproduction "
+        f"{report['reproduction']['n_success']}/{report['reproduction']['n']}"
+    )
+    pg = p["grouping"]
+    print(
+        f"  other learner on the same demonstrations: {pg['tasks_recovered']}/{pg['n_tasks']} "
+        f"tasks (ARI {pg['ari']:.3f}), selection {100 * p['selection_accuracy']:.0f}%"
+    )
+    sys.stdout.flush()

@@ -1,0 +1,238 @@
+"""Writing outputs safely: atomic files, owned output folders, work folders that never linger.
+
+The rules every command follows (``docs/report.md``, "Output folders"):
+
+- Files are written atomically (a temporary file beside the target, then
+  ``os.replace``) with the permissions the user's umask gives, never 0600.
+- A folder is *ours* only if it holds :data:`MARKER`, which lists what we wrote
+  there. ``--force`` replaces only such a folder, and only when it holds nothing
+  but what the marker lists: a user's file in it is never deleted.
+- An output folder is built in a hidden *work folder* beside it and swapped in
+  when complete. A work folder records the process that made it; one whose
+  process is gone (a killed run) is removed by the next run that writes beside it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import shutil
+import signal
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from gavagai.errors import InputError
+
+#: The file that marks a folder as written by gavagai (JSON: command, entries).
+MARKER = ".gavagai-output.json"
+#: Prefix of work folders beside an output folder (``.gavagai-work.<name>.<random>``).
+WORK_PREFIX = ".gavagai-work."
+#: Names that can become a file or folder name: no separator, no leading dot.
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,127}")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically, with the umask's permissions."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def is_safe_name(name: str) -> bool:
+    """Whether ``name`` can be used as one file or folder name (no path tricks)."""
+    return bool(SAFE_NAME.fullmatch(name)) and ".." not in name
+
+
+# --------------------------------------------------------------------------- output folders
+def _inside(path: Path, folder: Path) -> bool:
+    return path == folder or folder in path.parents
+
+
+def check_output_folder(
+    out: Path, *, force: bool, uses: list[Path] = (), field: str = "--out"
+) -> None:
+    """Refuse an output folder whose replacement could lose anything of the user's.
+
+    ``uses`` are the inputs of the command (spec file, dataset folder): the output
+    folder may not hold them. Raises :class:`InputError` naming ``field``.
+    """
+    target = Path(out).resolve()
+    cwd = Path.cwd().resolve()
+    if _inside(cwd, target):
+        raise InputError(out, field, "is the current folder or one above it; choose a new folder")
+    for used in uses:
+        if used is not None and _inside(Path(used).resolve(), target):
+            raise InputError(out, field, f"holds {used}, which this command reads")
+    if target.exists() and not target.is_dir():
+        raise InputError(out, field, "exists and is not a folder")
+    _check_writable(target.parent if not target.exists() else target, out, field)
+    if target.exists() and any(target.iterdir()):
+        if not force:
+            raise InputError(out, field, "exists and is not empty; pass --force to replace it")
+        _check_ours(target, out, field)
+
+
+def _check_writable(folder: Path, out: Path, field: str) -> None:
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise InputError(out, field, f"{probe} is a file, not a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=probe, prefix=".gavagai-probe.")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise InputError(out, field, f"cannot write in {probe} ({exc.strerror})") from None
+
+
+def _check_ours(target: Path, out: Path, field: str) -> None:
+    """``--force`` replaces a folder only if gavagai wrote it and nothing else is in it."""
+    marker = read_marker(target)
+    if marker is None:
+        raise InputError(
+            out,
+            field,
+            f"was not written by gavagai (no {MARKER}); --force replaces only gavagai's own "
+            "output folders: remove it yourself or choose another folder",
+        )
+    allowed = set(marker.get("entries", [])) | {MARKER}
+    foreign = sorted(p.name for p in target.iterdir() if p.name not in allowed)
+    if foreign:
+        raise InputError(
+            out, field, f"holds {foreign[0]!r}, which gavagai did not write; move it out first"
+        )
+
+
+def read_marker(folder: Path) -> dict | None:
+    """The marker of a folder gavagai wrote, or None."""
+    try:
+        data = json.loads((Path(folder) / MARKER).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and data.get("tool") == "gavagai" else None
+
+
+def write_marker(folder: Path, command: str, **extra: str) -> None:
+    """Mark ``folder`` as gavagai's, listing what is in it now (and ``extra`` facts)."""
+    entries = sorted(p.name for p in Path(folder).iterdir() if p.name != MARKER)
+    data = {"tool": "gavagai", "command": command, "entries": entries, **extra}
+    text = json.dumps(data, indent=1)
+    write_text_atomic(Path(folder) / MARKER, text + "\n")
+
+
+# --------------------------------------------------------------------------- work folders
+_WORK_INFO = ".gavagai-work.json"
+
+
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (on this machine)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_work(parent: Path) -> list[Path]:
+    """Remove work folders in ``parent`` whose process is gone (debris of a killed run)."""
+    removed = []
+    if not Path(parent).is_dir():
+        return removed
+    for p in Path(parent).iterdir():
+        if not (p.name.startswith(WORK_PREFIX) and p.is_dir()):
+            continue
+        try:
+            info = json.loads((p / _WORK_INFO).read_text())
+            pid = int(info["pid"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue  # not a work folder we can vouch for: leave it
+        if not process_alive(pid):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
+    return removed
+
+
+def make_work_folder(out: Path) -> Path:
+    """A hidden folder beside ``out`` to build it in (see :func:`commit_work_folder`)."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_work(out.parent)
+    work = Path(tempfile.mkdtemp(dir=out.parent, prefix=f"{WORK_PREFIX}{out.name}."))
+    os.chmod(work, 0o777 & ~_umask())
+    (work / _WORK_INFO).write_text(json.dumps({"pid": os.getpid()}))
+    return work
+
+
+def commit_work_folder(work: Path, out: Path, command: str) -> None:
+    """Mark ``work`` as gavagai's and swap it in for ``out`` (checked beforehand)."""
+    work, out = Path(work), Path(out)
+    (work / _WORK_INFO).unlink()
+    write_marker(work, command)
+    if out.exists():
+        old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f"{WORK_PREFIX}{out.name}.old."))
+        (old / _WORK_INFO).write_text(json.dumps({"pid": os.getpid()}))
+        os.replace(out, old / "replaced")
+        os.replace(work, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(work, out)
+
+
+@contextlib.contextmanager
+def work_folder(out: Path, command: str) -> Iterator[Path]:
+    """Build ``out`` in a work folder; swap it in on success, remove it on any failure."""
+    work = make_work_folder(out)
+    try:
+        yield work
+        commit_work_folder(work, out, command)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+
+
+# --------------------------------------------------------------------------- interrupts
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM: unwinds like Ctrl-C so that every ``finally`` cleans up."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _raise_interrupted(signum, frame) -> None:
+    # Ignore further signals while unwinding, so cleanup is not interrupted.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise Interrupted(signum)
+
+
+def install_interrupt_handlers() -> None:
+    """SIGINT and SIGTERM raise :class:`Interrupted` in the main thread."""
+    signal.signal(signal.SIGINT, _raise_interrupted)
+    signal.signal(signal.SIGTERM, _raise_interrupted)

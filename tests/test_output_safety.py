@@ -1,0 +1,221 @@
+"""Nothing outside the output folder is touched, and nothing of the user's is lost.
+
+Each refusal happens before any work: exit 2, one line naming the folder and the
+flag or field, the user's files intact.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gavagai import io
+from gavagai.cli import main
+from tests.test_cli_run import GOOD
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def spec(tmp_path):
+    path = tmp_path / "specs" / "tiny.toml"
+    path.parent.mkdir()
+    path.write_text(GOOD)
+    return path
+
+
+def _run(*argv) -> int:
+    return main(["run", *map(str, argv), "--no-video", "--quiet"])
+
+
+def _refused(capsys, *needles) -> str:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for n in needles:
+        assert n in err, err
+    return err
+
+
+def test_out_holding_the_spec_is_refused_even_with_force(spec, capsys):
+    assert _run(spec, "--out", spec.parent, "--force") == 2
+    _refused(capsys, "--out", "holds")
+    assert spec.read_text() == GOOD
+
+
+def test_out_holding_the_dataset_is_refused(spec, tmp_path, capsys):
+    data = tmp_path / "runs" / "dataset"
+    data.mkdir(parents=True)
+    assert _run(spec, "--out", tmp_path / "runs", "--force", "--dataset", data) == 2
+    _refused(capsys, "holds")
+    assert data.is_dir()
+
+
+@pytest.mark.parametrize("where", [".", ".."])
+def test_current_folder_and_its_parents_are_refused(spec, tmp_path, monkeypatch, capsys, where):
+    (tmp_path / "work").mkdir()
+    monkeypatch.chdir(tmp_path / "work")
+    assert _run(spec, "--out", where, "--force") == 2
+    _refused(capsys, "current folder")
+    assert spec.exists()
+
+
+def test_force_refuses_a_folder_gavagai_did_not_write(spec, tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("keep")
+    assert _run(spec, "--out", out, "--force") == 2
+    _refused(capsys, "not written by gavagai")
+    assert (out / "thesis.tex").read_text() == "keep"
+
+
+def test_force_refuses_a_gavagai_folder_holding_a_users_file(spec, tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.json").write_text("{}")
+    io.write_marker(out, "run")
+    (out / "notes.txt").write_text("mine")
+    assert _run(spec, "--out", out, "--force") == 2
+    _refused(capsys, "notes.txt")
+    assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_out_naming_a_file_is_refused(spec, tmp_path, capsys):
+    f = tmp_path / "report"
+    f.write_text("x")
+    assert _run(spec, "--out", f) == 2
+    _refused(capsys, "not a folder")
+    assert _run(spec, "--out", f / "sub") == 2
+    _refused(capsys, "is a file")
+    assert f.read_text() == "x"
+
+
+@pytest.mark.parametrize("name", ["/tmp/evil", "../../evil", "a/b", ".hidden", "..", "a\\b"])
+def test_spec_names_are_plain_names(spec, tmp_path, capsys, name):
+    spec.write_text(GOOD.replace('name = "tiny"', f"name = {json.dumps(name)}"))
+    assert main(["run", str(spec), "--no-video", "--quiet"]) == 2
+    _refused(capsys, str(spec), "name", "plain name")
+
+
+def test_bad_seed_flag_is_refused(spec, capsys):
+    assert _run(spec, "--seed", "-1") == 2
+    _refused(capsys, "--seed")
+
+
+# --------------------------------------------------------------------------- io helpers
+def test_atomic_files_get_the_umask_permissions(tmp_path):
+    old = os.umask(0o022)
+    try:
+        io.write_text_atomic(tmp_path / "a.json", "{}")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o644
+    assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
+
+
+def test_stale_work_folders_of_dead_processes_are_removed(tmp_path):
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    stale = tmp_path / f"{io.WORK_PREFIX}x.abc"
+    stale.mkdir()
+    (stale / ".gavagai-work.json").write_text(json.dumps({"pid": int(dead.stdout)}))
+    live = tmp_path / f"{io.WORK_PREFIX}y.abc"
+    live.mkdir()
+    (live / ".gavagai-work.json").write_text(json.dumps({"pid": os.getpid()}))
+    unknown = tmp_path / f"{io.WORK_PREFIX}z.abc"  # no info: not ours to judge
+    unknown.mkdir()
+    assert io.remove_stale_work(tmp_path) == [stale]
+    assert live.exists() and unknown.exists()
+
+
+def test_work_folder_is_removed_on_failure_and_swapped_in_on_success(tmp_path):
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError), io.work_folder(out, "run") as work:
+        (work / "half.json").write_text("{")
+        raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
+    with io.work_folder(out, "run") as work:
+        (work / "report.json").write_text("{}")
+    assert sorted(p.name for p in out.iterdir()) == [io.MARKER, "report.json"]
+    assert io.read_marker(out)["entries"] == ["report.json"]
+    assert list(tmp_path.iterdir()) == [out]
+
+
+# --------------------------------------------------------------------------- sweeps
+@pytest.mark.parametrize("seeds", ["5-3", "a-b", "1,1", "", "0-999999999"])
+def test_bad_seed_ranges_are_refused_before_any_run(spec, tmp_path, capsys, seeds):
+    out = tmp_path / "sw"
+    assert main(["sweep", str(spec), "--seeds", seeds, "--out", str(out)]) == 2
+    _refused(capsys, "--seeds")
+    assert not out.exists()
+
+
+# --------------------------------------------------------------------------- interrupts
+def _start(spec: Path, out: Path) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "gavagai.cli", "run", str(spec), "--out", str(out)]
+    return subprocess.Popen(
+        [*cmd, "--no-video", "--quiet"], cwd=ROOT, stderr=subprocess.PIPE, text=True
+    )
+
+
+def _wait_for_work(parent: Path, proc: subprocess.Popen, timeout: float = 120) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None:
+        if any(p.name.startswith(io.WORK_PREFIX) for p in parent.iterdir()):
+            time.sleep(1.0)  # well into the run
+            return
+        time.sleep(0.05)
+    raise AssertionError("the run never started its work folder")
+
+
+def _debris(parent: Path) -> list[str]:
+    return [p.name for p in parent.iterdir() if p.name.startswith(io.WORK_PREFIX)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_stops_the_run_and_leaves_nothing(spec, tmp_path, sig):
+    out = tmp_path / "runs" / "out"
+    out.parent.mkdir()
+    proc = _start(spec, out)
+    _wait_for_work(out.parent, proc)
+    t0 = time.monotonic()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - t0 < 10
+    assert proc.returncode == 128 + sig, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert list(out.parent.iterdir()) == []
+    speech = [
+        p
+        for p in Path(os.environ.get("TMPDIR", "/tmp")).glob("gavagai-espeak-*")
+        if p.stat().st_uid == os.getuid() and str(proc.pid) in p.name
+    ]
+    assert speech == []
+
+
+@pytest.mark.slow
+def test_sigkill_debris_is_cleaned_by_the_next_run(spec, tmp_path):
+    out = tmp_path / "runs" / "out"
+    out.parent.mkdir()
+    proc = _start(spec, out)
+    _wait_for_work(out.parent, proc)
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert _debris(out.parent) and not out.exists()
+    assert _run(spec, "--out", out) == 0  # no --force needed
+    assert _debris(out.parent) == []
+    report = json.loads((out / "report.json").read_text())
+    assert np.isfinite(report["grouping"]["ari"])
+    assert _run(spec, "--out", out, "--force") == 0  # ours: replaced
