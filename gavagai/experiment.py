@@ -14,6 +14,7 @@ import numpy as np
 from gavagai.body.env import make_environment
 from gavagai.body.run import BodyRun, replay
 from gavagai.learning.learner import GESTURE_PROTOTYPES, SPEECH_PROTOTYPES, Demonstration, Learner
+from gavagai.learning.presets import get_learner
 from gavagai.perception.context import ContextEncoder
 from gavagai.teacher.demos import Episode, speech_episode
 from gavagai.teacher.spec import ExperimentSpec
@@ -87,7 +88,7 @@ def learn(
     enc.fit(speech_waves, demos[0].sample_rate, gesture_episode if needs_gesture else None)
     cd, ct = enc.transform(demos), enc.transform(tests)
     t1 = time.perf_counter()
-    learner = Learner(spec.framings, variant, random_state=spec.seed, **learner_kwargs)
+    learner = get_learner(variant).make(spec.framings, random_state=spec.seed, **learner_kwargs)
     learner.fit(cd, demonstrations(demos))
     t2 = time.perf_counter()
     selected = learner.select(ct)
@@ -115,18 +116,6 @@ class Reproduction:
     success: dict
 
 
-def _majority_tasks(labels: np.ndarray, truth: list[str]) -> dict[int, str | None]:
-    """Group -> the true task most of its members show (None on a tie): for scoring only."""
-    out = {}
-    for g in sorted(set(labels.tolist()) - {-1}):
-        members = [truth[i] for i in np.flatnonzero(labels == g)]
-        counts = {t: members.count(t) for t in set(members)}
-        best = max(counts.values())
-        winners = [t for t, c in counts.items() if c == best]
-        out[g] = winners[0] if len(winners) == 1 else None
-    return out
-
-
 def evaluate_learner(spec: ExperimentSpec, demos, tests, result: LearnerResult) -> dict:
     """Grouping, framing and selection scores of one learner against the truth."""
     from gavagai.evaluation import metrics
@@ -136,24 +125,27 @@ def evaluate_learner(spec: ExperimentSpec, demos, tests, result: LearnerResult) 
     grouping = metrics.grouping_scores(truth, L.labels_)
     true_framings = {t.name: t.framing for t in spec.tasks}
     framing = metrics.framing_accuracy(grouping["group_of_task"], L.group_framings_, true_framings)
-    majority = _majority_tasks(L.labels_, truth)
+    majority = metrics.majority_tasks(L.labels_, truth)
     chosen = [majority.get(int(g)) for g in result.selected]
     correct = [c == ep.task for c, ep in zip(chosen, tests, strict=True)]
     per_task = {
-        t.name: float(
-            np.mean([c for c, ep in zip(correct, tests, strict=True) if ep.task == t.name])
-        )
+        t.name: _mean([c for c, ep in zip(correct, tests, strict=True) if ep.task == t.name])
         for t in spec.tasks
     }
     return {
         "grouping": grouping,
         "framing_accuracy": framing["accuracy"],
         "framing": framing,
-        "selection_accuracy": float(np.mean(correct)),
+        "selection_accuracy": _mean(correct),
         "selection_per_task": per_task,
         "group_tasks": {str(g): t for g, t in majority.items()},
         "group_framings": list(L.group_framings_),
     }
+
+
+def _mean(values: list) -> float | None:
+    """The mean, or None where there is nothing to average (``tests_per_task = 0``)."""
+    return float(np.mean(values)) if len(values) else None
 
 
 def reproduce_tests(
@@ -188,107 +180,127 @@ def reproduce_tests(
     return out
 
 
+def learner_names(spec: ExperimentSpec, names=None) -> tuple[str, ...]:
+    """The learners a run uses: those asked for, else the spec's first, then every other."""
+    from gavagai.learning.presets import LEARNERS
+
+    if names:
+        return tuple(dict.fromkeys(names))
+    return (spec.learner, *(n for n in LEARNERS if n != spec.learner))
+
+
+@dataclass
+class Collected:
+    """What the teacher (or a dataset) gave and the body did: the learners' input."""
+
+    demos: list[Episode]
+    tests: list[Episode]
+    replays: dict[str, BodyRun]
+    env: object
+
+
+def collect(spec: ExperimentSpec, dataset=None, progress=None) -> Collected:
+    """Demonstrations and tests from the teacher or a dataset, replayed through the body."""
+    from gavagai.teacher.demos import make_episodes
+
+    if dataset is None:
+        demos, tests = make_episodes(spec)
+    else:
+        from gavagai.teacher.dataset import load_dataset
+
+        episodes = load_dataset(dataset)
+        _check_dataset_tasks(spec, episodes, dataset)
+        demos = [ep for ep in episodes if ep.role == "demo"]
+        tests = [ep for ep in episodes if ep.role == "test"]
+    env = make_env(spec)
+    replays = {}
+    for ep in demos:
+        replays.update(perceive_demonstrations([ep], env))
+        if progress is not None:
+            progress.update(1)
+    return Collected(demos, tests, replays, env)
+
+
 def run_experiment(
     spec: ExperimentSpec,
     out_dir,
     *,
+    learners=None,
     video: bool = True,
     show_progress: bool = True,
     dataset=None,
 ) -> dict:
-    """Everything for one spec: dataset, both learners, reproductions, report, figures, videos.
+    """Everything for one spec: collect, learn, reproduce, write (report, figures, videos).
 
-    Output is built in a hidden sibling folder and moved into ``out_dir`` only
-    when complete, so an interrupted run leaves no half-written report. With
-    ``dataset`` (a folder in the format of :mod:`gavagai.teacher.dataset`), the
-    demonstrations and tests are read from it instead of made by the teacher;
-    demonstrations not yet replayed through the body are replayed.
+    Every learner in ``learners`` (names from :mod:`gavagai.learning.presets`; default
+    :func:`learner_names`) learns from the same demonstrations and reproduces the
+    same tests; the first one's reproductions get videos. Output is built in a work
+    folder and swapped into ``out_dir`` only when complete (:mod:`gavagai.io`), so an
+    interrupted run leaves no half-written report. With ``dataset`` (a folder in the
+    format of :mod:`gavagai.teacher.dataset`), demonstrations and tests are read from
+    it instead of made by the teacher; those not yet replayed are replayed.
     """
     from pathlib import Path
 
     from tqdm import tqdm
 
     from gavagai.evaluation import report as report_mod
-    from gavagai.evaluation.tracking import tracking_report
     from gavagai.io import work_folder
-    from gavagai.teacher.dataset import save_dataset
-    from gavagai.teacher.demos import make_episodes
 
-    out_dir = Path(out_dir)
+    names = learner_names(spec, learners)
     timing = {}
-    with work_folder(out_dir, "run") as work:
+    with work_folder(Path(out_dir), "run") as work:
         t0 = time.perf_counter()
-        if dataset is None:
-            demos, tests = make_episodes(spec)
-        else:
-            from gavagai.teacher.dataset import load_dataset
-
-            episodes = load_dataset(dataset)
-            demos = [ep for ep in episodes if ep.role == "demo"]
-            tests = [ep for ep in episodes if ep.role == "test"]
-            _check_dataset_tasks(spec, episodes, dataset)
-        env = make_env(spec)
-        n_steps = len(demos) + len(tests) + (len(tests) if video else 0)
-        bar = tqdm(
-            total=n_steps, desc=spec.name, unit="run", disable=not show_progress, leave=False
-        )
-        replays = {}
-        for ep in demos:
-            replays.update(perceive_demonstrations([ep], env))
-            bar.update(1)
+        bar = tqdm(desc=spec.name, unit="run", disable=not show_progress, leave=False)
+        data = collect(spec, dataset, bar)
+        bar.total = len(data.demos) + len(data.tests) * (len(names) + bool(video))
+        bar.refresh()
         timing["teacher_and_replay"] = time.perf_counter() - t0
-        save_dataset(demos + tests, work / "dataset")
-
-        t1 = time.perf_counter()
-        waves = speech_episode(spec)
-        gest_episode = gesture_prototype_episode(spec)
-        results = {
-            v: learn(spec, demos, tests, v, waves, gest_episode) for v in ("default", "paper")
-        }
-        timing["perception_and_learning"] = time.perf_counter() - t1
-        for v, r in results.items():
-            for k, s in r.timing_s.items():
-                timing[f"{v}.{k}"] = s
-        main = results[spec.learner]
-        other = results["paper" if spec.learner == "default" else "default"]
-
-        t2 = time.perf_counter()
-        reps = reproduce_tests(spec, demos, tests, main, env, bar)
-        timing["reproduction"] = time.perf_counter() - t2
-        # The other learner reproduces the same tests too (no videos), so that the
-        # report compares reproduction success on the same contexts.
-        t2 = time.perf_counter()
-        reps_other = reproduce_tests(spec, demos, tests, other, env)
-        timing[f"reproduction.{other.variant}"] = time.perf_counter() - t2
-
-        evals = {v: evaluate_learner(spec, demos, tests, r) for v, r in results.items()}
-        tracking_replay = tracking_report(replays)
-        tracking_repro = tracking_report({rep.test.id: rep.run for rep in reps})
-
-        t3 = time.perf_counter()
-        report = report_mod.build_report(
-            spec,
-            demos,
-            tests,
-            main,
-            other,
-            evals,
-            reps,
-            tracking_replay,
-            tracking_repro,
-            timing,
-            reps_other,
-        )
-        report["figures"] = report_mod.write_figures(
-            work / "figures", spec, demos, tests, main, other, reps, reps_other
-        )
-        if video:
-            report_mod.write_videos(work / "videos", spec, reps, main, bar)
-        timing["figures_and_videos"] = time.perf_counter() - t3
+        results, reps = _learn_and_reproduce(spec, data, names, timing, bar)
+        report = _write(work, spec, data, results, reps, timing, video, bar)
         timing["total"] = time.perf_counter() - t0
         report["timing_s"] = {k: round(v, 3) for k, v in timing.items()}
         report_mod.write_report(work, report)
         bar.close()
+    return report
+
+
+def _learn_and_reproduce(spec, data: Collected, names, timing: dict, bar):
+
+    t1 = time.perf_counter()
+    waves = speech_episode(spec)
+    gest_episode = gesture_prototype_episode(spec)
+    results = {n: learn(spec, data.demos, data.tests, n, waves, gest_episode) for n in names}
+    timing["perception_and_learning"] = time.perf_counter() - t1
+    for n, r in results.items():
+        for k, s in r.timing_s.items():
+            timing[f"{n}.{k}"] = s
+    reps = {}
+    for n, r in results.items():
+        t2 = time.perf_counter()
+        reps[n] = reproduce_tests(spec, data.demos, data.tests, r, data.env, bar)
+        timing[f"{n}.reproduction"] = time.perf_counter() - t2
+    return results, reps
+
+
+def _write(work, spec, data: Collected, results, reps, timing, video, bar) -> dict:
+    from gavagai.evaluation import report as report_mod
+    from gavagai.evaluation.tracking import tracking_report
+    from gavagai.teacher.dataset import save_dataset
+
+    save_dataset(data.demos + data.tests, work / "dataset")
+    t3 = time.perf_counter()
+    evals = {n: evaluate_learner(spec, data.demos, data.tests, r) for n, r in results.items()}
+    report = report_mod.build_report(
+        spec, data.demos, data.tests, results, evals, reps, tracking_report(data.replays)
+    )
+    report["figures"] = report_mod.write_figures(
+        work / "figures", spec, data.demos, data.tests, results, reps
+    )
+    if video:
+        main = next(iter(results))
+        report_mod.write_videos(work / "videos", spec, reps[main], results[main], bar)
+    timing["figures_and_videos"] = time.perf_counter() - t3
     return report
 
 

@@ -98,3 +98,38 @@ def test_help_explains_format(capsys):
     with pytest.raises(SystemExit):
         main(["replay", "--help"])
     assert "t,x,y" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("flags", "field"),
+    [
+        (["--rate", "0"], "--rate"),
+        (["--rate", "-5"], "--rate"),
+        (["--rate", "nan"], "--rate"),
+        (["--rate", "3"], "--rate"),  # does not divide the 500 Hz physics rate
+        (["--rate", "1000"], "--rate"),
+        (["--fps", "0"], "--fps"),
+        (["--fps", "100000"], "--fps"),
+        (["--width", "0"], "--width"),
+        (["--width", "481"], "--width"),
+        (["--height", "100000"], "--height"),
+        (["--report", "{tmp}/r.md"], "--report"),
+        (["--report", "{tmp}"], "--report"),
+        (["--video", "{tmp}/v.avi"], "--video"),
+    ],
+)
+def test_bad_flags_exit_2_name_the_flag(tmp_path, good, capsys, flags, field):
+    before = sorted(tmp_path.iterdir())
+    argv = ["replay", str(good), *(f.format(tmp=tmp_path) for f in flags), "--force"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert field in err and err.count("\n") == 1, err
+    assert sorted(tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("rate", ["1", "500"])
+def test_extreme_valid_rates_replay(tmp_path, good, capsys, rate):
+    report = tmp_path / "r.json"
+    assert main(["replay", str(good), "--rate", rate, "--report", str(report)]) == 0
+    run = json.loads(report.read_text())["runs"]["path.csv"]
+    assert np.isfinite(run["position_rms_mm"])

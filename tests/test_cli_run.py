@@ -73,13 +73,14 @@ def test_small_spec_end_to_end_with_videos(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(spec), "--out", str(out), "--quiet"]) == 0
     report = json.loads((out / "report.json").read_text())
-    assert report["grouping"]["tasks_recovered"] == 2
+    assert report["learners"]["default"]["grouping"]["tasks_recovered"] == 2
     videos = sorted((out / "videos").glob("*.mp4"))
     assert len(videos) == 2
     for v in videos:
         frames, fps = read_video(v)
-        run = next(r for r in report["reproduction"]["runs"] if v.name.startswith(r["test"]))
-        duration = report["tracking"]["reproduction"]["runs"][run["test"]]["duration_s"]
+        sec = report["learners"]["default"]
+        run = next(r for r in sec["reproduction"]["runs"] if v.name.startswith(r["test"]))
+        duration = sec["tracking"]["reproduction"]["runs"][run["test"]]["duration_s"]
         assert len(frames) == round(duration * fps) and frames.shape[1:] == (160, 160, 3)
     assert "tiny (seed 3" in capsys.readouterr().out
 
@@ -105,7 +106,8 @@ def test_run_from_stored_dataset_gives_same_report(exp1_run, tmp_path):
         == 0
     )
     again = json.loads((out / "report.json").read_text())
-    for key in ("grouping", "framing_accuracy", "selection_accuracy", "groups"):
-        assert again[key] == report[key]
-    assert again["reproduction"]["runs"] == report["reproduction"]["runs"]
-    assert again["paper"]["grouping"] == report["paper"]["grouping"]
+    for name in ("default", "paper"):
+        a, b = again["learners"][name], report["learners"][name]
+        for key in ("grouping", "framing_accuracy", "selection_accuracy", "groups"):
+            assert a[key] == b[key]
+        assert a["reproduction"]["runs"] == b["reproduction"]["runs"]

@@ -15,7 +15,7 @@ pytestmark = pytest.mark.slow
 
 
 def test_five_groups_each_exactly_one_task(exp1_run):
-    _, report = exp1_run
+    report = exp1_run[1]["learners"]["default"]
     g = report["grouping"]
     assert g["n_tasks"] == 5
     assert g["n_groups"] == 5
@@ -28,35 +28,38 @@ def test_five_groups_each_exactly_one_task(exp1_run):
 
 
 def test_all_framings_right(exp1_run):
-    assert exp1_run[1]["framing_accuracy"] == 1.0
+    assert exp1_run[1]["learners"]["default"]["framing_accuracy"] == 1.0
 
 
 def test_selection_at_least_95_percent(exp1_run):
-    assert exp1_run[1]["selection_accuracy"] >= 0.95
+    assert exp1_run[1]["learners"]["default"]["selection_accuracy"] >= 0.95
 
 
 def test_all_twenty_reproductions_succeed(exp1_run):
-    rep = exp1_run[1]["reproduction"]
+    rep = exp1_run[1]["learners"]["default"]["reproduction"]
     assert rep["n"] == 20
     failed = [(r["test"], r["task"], r["failed"]) for r in rep["runs"] if not r["success"]]
     assert rep["n_success"] == 20, failed
 
 
 def test_tracking_within_bounds(exp1_run):
-    t = exp1_run[1]["tracking"]
-    assert t["replay_rms_mm"] <= 1.0
-    assert t["reproduction_rms_mm"] <= 1.0
+    report = exp1_run[1]
+    assert report["tracking"]["replay_rms_mm"] <= 1.0
+    assert report["learners"]["default"]["tracking"]["reproduction_rms_mm"] <= 1.0
 
 
 def test_report_files_and_paper_learner_side_by_side(exp1_run):
     out, report = exp1_run
     saved = json.loads((out / "report.json").read_text())
-    for key in ("ari", "n_groups", "tasks_recovered", "n_tasks"):
-        assert key in saved["grouping"] and key in saved["paper"]["grouping"]
-    for key in ("framing_accuracy", "selection_accuracy"):
-        assert key in saved and key in saved["paper"]
-    assert {"success_rate", "per_task"} <= set(saved["reproduction"])
-    assert {"replay_rms_mm", "reproduction_rms_mm"} <= set(saved["tracking"])
+    assert saved == json.loads(json.dumps(report))
+    assert saved["schema_version"] == 2 and list(saved["learners"]) == ["default", "paper"]
+    for sec in saved["learners"].values():
+        assert {"ari", "n_groups", "tasks_recovered", "n_tasks"} <= set(sec["grouping"])
+        assert {"framing_accuracy", "selection_accuracy"} <= set(sec)
+        assert {"success_rate", "per_task"} <= set(sec["reproduction"])
+        assert sec["reproduction"]["n"] == 20
+        assert "reproduction_rms_mm" in sec["tracking"]
+    assert "replay_rms_mm" in saved["tracking"]
     assert saved["timing_s"]["total"] > 0
     md = (out / "report.md").read_text()
     assert "paper learner" in md and "default learner" in md

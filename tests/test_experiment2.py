@@ -18,17 +18,15 @@ PAPER_TASKS = ["1-L", "2-R", "3-W", "4-circle", "5-square", "6-push"]
 @pytest.fixture(scope="module")
 def exp2(tmp_path_factory):
     spec = load_spec("experiments/exp2.toml")
-    return run_experiment(
-        spec, tmp_path_factory.mktemp("e2") / "exp2", video=False, show_progress=False
-    )
+    out = tmp_path_factory.mktemp("e2") / "exp2"
+    return run_experiment(spec, out, video=False, show_progress=False)["learners"]["default"]
 
 
 @pytest.fixture(scope="module")
 def exp2_beyond(tmp_path_factory):
     spec = load_spec("experiments/exp2_beyond.toml")
-    return run_experiment(
-        spec, tmp_path_factory.mktemp("e2b") / "exp2_beyond", video=False, show_progress=False
-    )
+    out = tmp_path_factory.mktemp("e2b") / "exp2_beyond"
+    return run_experiment(spec, out, video=False, show_progress=False)["learners"]["default"]
 
 
 def test_exp2_tasks_1_to_6_recovered_with_right_framing(exp2):

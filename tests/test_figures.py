@@ -238,25 +238,30 @@ def test_atomic_write_and_no_stray_files(tmp_path, demo_data, monkeypatch):
     assert sorted(p.name for p in out.parent.iterdir()) == ["speech.png"]
 
 
-# ------------------------------------------------------------------ input errors
-def test_input_errors(tmp_path, demo_data):
+# ------------------------------------------------------------------ argument errors
+def test_argument_errors_are_bugs_not_user_input(tmp_path, demo_data):
+    """Figures get arrays from our own code: a wrong one is a ValueError with a
+    traceback (exit 1), never the user-facing InputError (exit 2)."""
     d = demo_data
-    with pytest.raises(InputError, match="PNG"):
+    with pytest.raises(ValueError) as e:
         F.speech_projection(tmp_path / "x.jpg", d["speech"], d["labels_true"])
-    with pytest.raises(InputError, match="framed"):
+    assert not isinstance(e.value, InputError)
+    with pytest.raises(ValueError, match="PNG"):
+        F.speech_projection(tmp_path / "x.jpg", d["speech"], d["labels_true"])
+    with pytest.raises(ValueError, match="framed"):
         _grouped(tmp_path, d, framed={"robot": d["hands"][:5]})
-    with pytest.raises(InputError, match="group_framings"):
+    with pytest.raises(ValueError, match="group_framings"):
         _grouped(tmp_path, d, group_framings=["robot", "nowhere", "robot", None])
-    with pytest.raises(InputError, match="labels"):
+    with pytest.raises(ValueError, match="labels"):
         _grouped(tmp_path, d, labels=np.array([0, 0, 1, 1, 7, 2]))
-    with pytest.raises(InputError, match="order"):
+    with pytest.raises(ValueError, match="order"):
         F.membership_matrix(tmp_path / "m.png", np.ones((2, 6)), np.zeros(6, int), d["labels_true"])
-    with pytest.raises(InputError, match="delta"):
+    with pytest.raises(ValueError, match="delta"):
         F.affinity_matrix(
             tmp_path / "a.png", np.ones((1, 6, 5)), ["r"], np.arange(6), d["labels_true"]
         )
-    with pytest.raises(InputError, match="task_order"):
+    with pytest.raises(ValueError, match="task_order"):
         F.reproductions(tmp_path / "r.png", _runs(d), task_order=["a", "b"])
-    with pytest.raises(InputError, match="names"):
+    with pytest.raises(ValueError, match="names"):
         F.context_channels(tmp_path / "c.png", np.ones((6, 2)), ["x"], d["labels_true"])
     assert not list(tmp_path.iterdir())  # nothing is written for bad input

@@ -10,7 +10,6 @@ from scipy.special import logsumexp
 from scipy.stats import multivariate_normal
 from sklearn.mixture import GaussianMixture
 
-from gavagai.errors import InputError
 from gavagai.learning.gmm import (
     GaussianMixtureParams,
     cholesky_jitter,
@@ -157,12 +156,12 @@ def test_mass_floor_keeps_an_empty_component_at_the_data_gaussian() -> None:
     assert p.weights[1] < 1e-5
 
 
-def test_bad_input_raises_input_error() -> None:
-    with pytest.raises(InputError):
+def test_bad_input_raises_value_error() -> None:
+    with pytest.raises(ValueError):
         fit_gmm(np.array([[np.nan, 1.0]]), 1)
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         fit_gmm(np.ones((4, 2)), 0)
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         fit_gmm(np.ones((4, 2)), 2, init="random")
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         fit_gmm(np.ones((4, 2)), 2, reg=-1.0)

@@ -8,7 +8,6 @@ from gmr import GMM
 from scipy.special import logsumexp
 from scipy.stats import multivariate_normal
 
-from gavagai.errors import InputError
 from gavagai.learning.gmr import gmr_predict
 
 
@@ -73,9 +72,9 @@ def test_nearly_singular_input_block_is_handled() -> None:
     assert y[0, 0] == pytest.approx(0.5, rel=1e-3)
 
 
-def test_bad_input_raises_input_error() -> None:
+def test_bad_input_raises_value_error() -> None:
     w, mu, cov = _random_mixture(0, 2, 3)
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         gmr_predict(w, mu, cov, np.ones((2, 3)))  # no output dimension left
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         gmr_predict(w[:1], mu, cov, np.ones((2, 1)))

@@ -13,7 +13,6 @@ from sklearn.utils.estimator_checks import check_estimator
 from threadpoolctl import threadpool_limits
 
 from gavagai import ILOGMR
-from gavagai.errors import InputError
 from gavagai.learning.gmr import gmr_predict
 
 
@@ -194,15 +193,15 @@ def test_errors() -> None:
     with pytest.raises(NotFittedError):
         ILOGMR().predict(np.zeros((1, 2)))
     model = ILOGMR().fit(np.random.default_rng(0).normal(size=(20, 2)), np.zeros((20, 2)))
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         model.predict(np.zeros((1, 3)))
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         model.predict(np.array([[np.nan, 0.0]]))
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         model.partial_fit(np.zeros((2, 2)), np.zeros((2, 3)))
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         ILOGMR(init="random").fit(np.zeros((3, 1)), np.zeros(3))
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         ILOGMR(n_neighbors=0).fit(np.zeros((3, 1)), np.zeros(3))
 
 

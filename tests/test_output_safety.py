@@ -217,5 +217,5 @@ def test_sigkill_debris_is_cleaned_by_the_next_run(spec, tmp_path):
     assert _run(spec, "--out", out) == 0  # no --force needed
     assert _debris(out.parent) == []
     report = json.loads((out / "report.json").read_text())
-    assert np.isfinite(report["grouping"]["ari"])
+    assert np.isfinite(report["learners"]["default"]["grouping"]["ari"])
     assert _run(spec, "--out", out, "--force") == 0  # ours: replaced

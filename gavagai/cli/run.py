@@ -33,6 +33,13 @@ def register(sub) -> None:
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument(
+        "--learner",
+        action="append",
+        metavar="NAME",
+        help="a learner to run (repeatable; the first gets the videos). Default: the "
+        "spec's learner, then every other registered one (default, paper)",
+    )
+    r.add_argument(
         "--dataset",
         type=Path,
         help="learn from this dataset folder (docs/dataset.md) instead of the teacher",
@@ -66,8 +73,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         from gavagai.teacher.dataset import load_dataset
 
         load_dataset(args.dataset)  # validate before anything is made
+    _check_learners(args.learner)
     report = run_experiment(
-        spec, out, video=not args.no_video, show_progress=not args.quiet, dataset=args.dataset
+        spec,
+        out,
+        learners=args.learner,
+        video=not args.no_video,
+        show_progress=not args.quiet,
+        dataset=args.dataset,
     )
     _print_summary(spec, report)
     print(
@@ -76,19 +89,26 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_learners(names: list[str] | None) -> None:
+    from gavagai.errors import InputError
+    from gavagai.learning.presets import LEARNERS
+
+    for n in names or ():
+        if n not in LEARNERS:
+            raise InputError(None, "--learner", f"unknown learner {n!r}; known: {sorted(LEARNERS)}")
+
+
+def _pct(x) -> str:
+    return "-" if x is None else f"{100 * x:.0f}%"
+
+
 def _print_summary(spec, report: dict) -> None:
-    g = report["grouping"]
-    p = report["paper"] if report["learner"] == "default" else report["default"]
-    print(
-        f"{spec.name} (seed {spec.seed}, {report['learner']} learner): "
-        f"{g['n_groups']} groups, {g['tasks_recovered']}/{g['n_tasks']} tasks recovered "
-        f"(ARI {g['ari']:.3f}), framings {100 * report['framing_accuracy']:.0f}%, selection "
-        f"{100 * report['selection_accuracy']:.0f}%, reproduction "
-        f"{report['reproduction']['n_success']}/{report['reproduction']['n']}"
-    )
-    pg = p["grouping"]
-    print(
-        f"  other learner on the same demonstrations: {pg['tasks_recovered']}/{pg['n_tasks']} "
-        f"tasks (ARI {pg['ari']:.3f}), selection {100 * p['selection_accuracy']:.0f}%"
-    )
+    for name, sec in report["learners"].items():
+        g, r = sec["grouping"], sec["reproduction"]
+        print(
+            f"{spec.name} (seed {spec.seed}, {name} learner): {g['n_groups']} groups, "
+            f"{g['tasks_recovered']}/{g['n_tasks']} tasks recovered (ARI {g['ari']:.3f}), "
+            f"framings {_pct(sec['framing_accuracy'])}, selection "
+            f"{_pct(sec['selection_accuracy'])}, reproduction {r['n_success']}/{r['n']}"
+        )
     sys.stdout.flush()

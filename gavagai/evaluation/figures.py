@@ -40,7 +40,6 @@ from matplotlib.colors import LogNorm, Normalize, to_rgb
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from gavagai.errors import InputError
 from gavagai.learning.similarity import CHANCE_LEVEL
 
 __all__ = [
@@ -84,6 +83,11 @@ _STYLE = {
 }
 _PANEL_IN = 2.3  # side of one spatial panel, inches
 _DEFAULT_DPI = 110
+
+
+def _bad(source, field: str | None, problem: str) -> ValueError:
+    """A wrong argument from our own code: a bug, not user input (so no InputError)."""
+    return ValueError(": ".join(str(p) for p in (source, field, problem) if p))
 
 
 # ------------------------------------------------------------------ helpers
@@ -153,7 +157,7 @@ def _new_figure(width_in: float, height_in: float) -> Figure:
 def _check_png_path(path, source: str) -> Path:
     path = Path(path)
     if path.suffix.lower() != ".png":
-        raise InputError(source, "path", f"figures are written as PNG; got {str(path)!r}")
+        raise _bad(source, "path", f"figures are written as PNG; got {str(path)!r}")
     return path
 
 
@@ -181,25 +185,25 @@ def _array(x, source: str, field: str, ndim: int, cols: int | None = None) -> np
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError) as err:
-        raise InputError(source, field, f"not a numeric array ({err})") from None
+        raise _bad(source, field, f"not a numeric array ({err})") from None
     if a.ndim != ndim or (cols is not None and a.shape[-1] != cols):
         want = f"{ndim}-D" + (f" with {cols} columns" if cols is not None else "")
-        raise InputError(source, field, f"expected a {want} array, got shape {a.shape}")
+        raise _bad(source, field, f"expected a {want} array, got shape {a.shape}")
     return a
 
 
 def _rows(a: np.ndarray, n: int, source: str, field: str) -> np.ndarray:
     if len(a) != n:
-        raise InputError(source, field, f"expected {n} rows (one per demonstration), got {len(a)}")
+        raise _bad(source, field, f"expected {n} rows (one per demonstration), got {len(a)}")
     return a
 
 
 def _permutation(order, n: int, source: str) -> np.ndarray:
     order = np.asarray(order)
     if order.shape != (n,) or not np.issubdtype(order.dtype, np.integer):
-        raise InputError(source, "order", f"expected {n} integer indices, got {order.shape}")
+        raise _bad(source, "order", f"expected {n} integer indices, got {order.shape}")
     if not np.array_equal(np.sort(order), np.arange(n)):
-        raise InputError(source, "order", "must be a permutation of the demonstration indices")
+        raise _bad(source, "order", "must be a permutation of the demonstration indices")
     return order
 
 
@@ -282,7 +286,7 @@ def _context_limits(data: np.ndarray) -> list[tuple[float, float]]:
 
 
 # ------------------------------------------------------------------ figure 5 / 7
-def grouped_demonstrations(
+def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
     path: str | os.PathLike,
     *,
     framed: Mapping[str, Sequence[np.ndarray]],
@@ -337,33 +341,8 @@ def grouped_demonstrations(
     """
     src = "grouped_demonstrations"
     path = _check_png_path(path, src)
-    if not isinstance(framed, Mapping) or len(framed) == 0:
-        raise InputError(src, "framed", "need a mapping with at least one framing")
-    labels = np.asarray(labels)
-    if labels.ndim != 1 or not np.issubdtype(labels.dtype, np.integer):
-        raise InputError(src, "labels", f"expected a 1-D integer array, got {labels.shape}")
-    n = len(labels)
-    n_groups = len(group_names)
-    if len(group_framings) != n_groups:
-        raise InputError(src, "group_framings", f"expected {n_groups} (one per group name)")
-    if n and (labels.min() < -1 or labels.max() >= n_groups):
-        raise InputError(src, "labels", f"values must lie in -1..{n_groups - 1}")
-    paths: dict[str, list[np.ndarray]] = {}
-    dims: dict[str, int] = {}
-    for f, demos in framed.items():
-        if len(demos) != n:
-            raise InputError(
-                src, f"framed[{f!r}]", f"expected {n} demonstrations, got {len(demos)}"
-            )
-        arrs = [_array(d, src, f"framed[{f!r}][{i}]", 2) for i, d in enumerate(demos)]
-        for i, a in enumerate(arrs):
-            if a.shape[1] < 2:
-                raise InputError(src, f"framed[{f!r}][{i}]", "need at least 2 columns")
-        paths[f] = [a[:, :2] for a in arrs]
-        dims[f] = max((a.shape[1] for a in arrs), default=2)
-    for g, f in enumerate(group_framings):
-        if f is not None and f not in framed:
-            raise InputError(src, f"group_framings[{g}]", f"{f!r} is not one of {list(framed)}")
+    labels, paths, dims = _check_grouping(src, framed, labels, group_framings, group_names)
+    n, n_groups = len(labels), len(group_names)
     objects = _rows(_array(objects, src, "objects", 2, 2), n, src, "objects")
     speech = _rows(_array(speech, src, "speech", 2), n, src, "speech")
     if starts is not None:
@@ -376,105 +355,48 @@ def grouped_demonstrations(
     if np.any(labels == -1):
         rows.append(-1)
     if not rows:
-        raise InputError(src, "labels", "no demonstrations to draw")
+        raise _bad(src, "labels", "no demonstrations to draw")
 
     framing_names = list(framed)
-    contexts: list[tuple[str, np.ndarray]] = [("speech", speech)]
-    contexts.append(("positions", objects))
+    contexts: list[tuple[str, np.ndarray]] = [("speech", speech), ("positions", objects)]
     if gestures is not None:
         contexts.append(("gesture", gestures))
-    n_cols = len(framing_names) + len(contexts)
-    width = _PANEL_IN * n_cols + 0.6
-    height = _PANEL_IN * len(rows) + 0.7
-
     lims = {
         f: _square_limits(np.concatenate([p for p in paths[f] if len(p)] or [np.zeros((0, 2))]))
         for f in framing_names
     }
-    pos_points = objects if starts is None else np.concatenate([objects, starts])
-    pos_lims = _square_limits(pos_points)
+    pos_lims = _square_limits(objects if starts is None else np.concatenate([objects, starts]))
     ctx_lims = {name: _context_limits(data) for name, data in contexts if name != "positions"}
 
     with _style():
-        fig = _new_figure(width, height)
-        axes = np.empty((len(rows), n_cols), dtype=object)
-        for r in range(len(rows)):
-            for c in range(n_cols):
-                is_3d = c >= len(framing_names) and (
-                    contexts[c - len(framing_names)][0] != "positions"
-                    and contexts[c - len(framing_names)][1].shape[1] >= 3
-                )
-                axes[r, c] = fig.add_subplot(
-                    len(rows), n_cols, r * n_cols + c + 1, projection="3d" if is_3d else None
-                )
+        fig, axes = _group_grid(len(rows), framing_names, contexts)
+        last = len(rows) - 1
         for r, g in enumerate(rows):
             members = labels == g
-            idx = np.flatnonzero(members)
             colour = group_colour(g)
-            shades = _shades(colour, len(idx))
             chosen = group_framings[g] if g >= 0 else None
+            label = UNGROUPED if g < 0 else str(group_names[g])
             for c, f in enumerate(framing_names):
-                ax = axes[r, c]
-                for shade, i in zip(shades, idx, strict=True):
-                    p = paths[f][i]
-                    if len(p) == 0:
-                        continue
-                    ax.plot(p[:, 0], p[:, 1], color=shade, lw=1.2)
-                    ax.plot(p[0, 0], p[0, 1], "o", color=shade, ms=3.5, mec="k", mew=0.4)
-                ax.set_xlim(lims[f][0])
-                ax.set_ylim(lims[f][1])
-                ax.set_aspect("equal", adjustable="box")
-                name = f
-                if r == 0 and dims[f] > 2:
-                    name = f"{f}\n(dims 1-2 of {dims[f]})"
-                if f == chosen:
-                    ax.set_title("★ " + name, color=colour, fontweight="bold")
-                    for spine in ax.spines.values():
-                        spine.set_linewidth(2.6)
-                        spine.set_edgecolor(colour)
-                else:
-                    ax.set_title(name, color="0.25")
+                _framing_panel(
+                    axes[r, c],
+                    [paths[f][i] for i in np.flatnonzero(members)],
+                    colour,
+                    lims[f],
+                    f if r or dims[f] <= 2 else f"{f}\n(dims 1-2 of {dims[f]})",
+                    f == chosen,
+                    r == last,
+                )
                 if c == 0:
-                    label = UNGROUPED if g < 0 else str(group_names[g])
-                    ax.set_ylabel(
-                        f"{label}\n({len(idx)} demos)",
+                    axes[r, c].set_ylabel(
+                        f"{label}\n({members.sum()} demos)",
                         fontsize=9.5,
                         fontweight="bold",
                         color=colour,
                     )
-                if r == len(rows) - 1:
-                    ax.set_xlabel("x (paper units)")
             for k, (name, data) in enumerate(contexts):
                 ax = axes[r, len(framing_names) + k]
                 if name == "positions":
-                    rest = ~members
-                    ax.scatter(*objects[rest].T, s=12, color=_BACKGROUND)
-                    ax.scatter(
-                        *objects[members].T,
-                        s=30,
-                        color=colour,
-                        edgecolors="k",
-                        linewidths=0.4,
-                        label="object",
-                    )
-                    if starts is not None:
-                        ax.scatter(*starts[rest].T, s=12, marker="^", color=_BACKGROUND)
-                        ax.scatter(
-                            *starts[members].T,
-                            s=30,
-                            marker="^",
-                            color=colour,
-                            edgecolors="k",
-                            linewidths=0.4,
-                            label="hand start",
-                        )
-                    ax.set_xlim(pos_lims[0])
-                    ax.set_ylim(pos_lims[1])
-                    ax.set_aspect("equal", adjustable="box")
-                    what = "object ● / hand start ▲" if starts is not None else "object position"
-                    ax.set_title(what + ("\n(robot frame)" if r == 0 else ""), color="0.25")
-                    if r == len(rows) - 1:
-                        ax.set_xlabel("x (paper units)")
+                    _positions_panel(ax, objects, starts, members, colour, pos_lims, r, r == last)
                 else:
                     _context_panel(ax, data, members, colour, ctx_lims[name], name)
                     ax.set_title(
@@ -488,6 +410,89 @@ def grouped_demonstrations(
             sub += f"; empty groups not shown: {', '.join(str(g) for g in empty)}"
         fig.suptitle(f"{head}\n{sub}", fontsize=11)
         return _save(fig, path, dpi)
+
+
+def _check_grouping(src, framed, labels, group_framings, group_names):
+    """Checked labels, the 2-D paths per framing, and each framing's dimension."""
+    if not isinstance(framed, Mapping) or len(framed) == 0:
+        raise _bad(src, "framed", "need a mapping with at least one framing")
+    labels = np.asarray(labels)
+    if labels.ndim != 1 or not np.issubdtype(labels.dtype, np.integer):
+        raise _bad(src, "labels", f"expected a 1-D integer array, got {labels.shape}")
+    n, n_groups = len(labels), len(group_names)
+    if len(group_framings) != n_groups:
+        raise _bad(src, "group_framings", f"expected {n_groups} (one per group name)")
+    if n and (labels.min() < -1 or labels.max() >= n_groups):
+        raise _bad(src, "labels", f"values must lie in -1..{n_groups - 1}")
+    paths: dict[str, list[np.ndarray]] = {}
+    dims: dict[str, int] = {}
+    for f, demos in framed.items():
+        if len(demos) != n:
+            raise _bad(src, f"framed[{f!r}]", f"expected {n} demonstrations, got {len(demos)}")
+        arrs = [_array(d, src, f"framed[{f!r}][{i}]", 2) for i, d in enumerate(demos)]
+        for i, a in enumerate(arrs):
+            if a.shape[1] < 2:
+                raise _bad(src, f"framed[{f!r}][{i}]", "need at least 2 columns")
+        paths[f] = [a[:, :2] for a in arrs]
+        dims[f] = max((a.shape[1] for a in arrs), default=2)
+    for g, f in enumerate(group_framings):
+        if f is not None and f not in framed:
+            raise _bad(src, f"group_framings[{g}]", f"{f!r} is not one of {list(framed)}")
+    return labels, paths, dims
+
+
+def _group_grid(n_rows: int, framing_names: list[str], contexts):
+    """The figure and its axes: one row per group, framings then context columns."""
+    n_cols = len(framing_names) + len(contexts)
+    fig = _new_figure(_PANEL_IN * n_cols + 0.6, _PANEL_IN * n_rows + 0.7)
+    axes = np.empty((n_rows, n_cols), dtype=object)
+    for r in range(n_rows):
+        for c in range(n_cols):
+            ctx = contexts[c - len(framing_names)] if c >= len(framing_names) else None
+            is_3d = ctx is not None and ctx[0] != "positions" and ctx[1].shape[1] >= 3
+            axes[r, c] = fig.add_subplot(
+                n_rows, n_cols, r * n_cols + c + 1, projection="3d" if is_3d else None
+            )
+    return fig, axes
+
+
+def _framing_panel(ax, paths, colour, lims, name: str, chosen: bool, bottom: bool) -> None:
+    """One group's demonstrations in one framing; the chosen framing starred and framed."""
+    for shade, p in zip(_shades(colour, len(paths)), paths, strict=True):
+        if len(p) == 0:
+            continue
+        ax.plot(p[:, 0], p[:, 1], color=shade, lw=1.2)
+        ax.plot(p[0, 0], p[0, 1], "o", color=shade, ms=3.5, mec="k", mew=0.4)
+    ax.set_xlim(lims[0])
+    ax.set_ylim(lims[1])
+    ax.set_aspect("equal", adjustable="box")
+    if chosen:
+        ax.set_title("★ " + name, color=colour, fontweight="bold")
+        for spine in ax.spines.values():
+            spine.set_linewidth(2.6)
+            spine.set_edgecolor(colour)
+    else:
+        ax.set_title(name, color="0.25")
+    if bottom:
+        ax.set_xlabel("x (paper units)")
+
+
+def _positions_panel(ax, objects, starts, members, colour, lims, r: int, bottom: bool) -> None:
+    """Object positions (and hand starts) of the group's members against all the others."""
+    rest = ~members
+    marked = dict(color=colour, edgecolors="k", linewidths=0.4, s=30)
+    ax.scatter(*objects[rest].T, s=12, color=_BACKGROUND)
+    ax.scatter(*objects[members].T, label="object", **marked)
+    if starts is not None:
+        ax.scatter(*starts[rest].T, s=12, marker="^", color=_BACKGROUND)
+        ax.scatter(*starts[members].T, marker="^", label="hand start", **marked)
+    ax.set_xlim(lims[0])
+    ax.set_ylim(lims[1])
+    ax.set_aspect("equal", adjustable="box")
+    what = "object ● / hand start ▲" if starts is not None else "object position"
+    ax.set_title(what + ("\n(robot frame)" if r == 0 else ""), color="0.25")
+    if bottom:
+        ax.set_xlabel("x (paper units)")
 
 
 # ------------------------------------------------------------------ figure 8
@@ -522,7 +527,7 @@ def membership_matrix(
     m = _array(memberships, src, "memberships", 2)
     n_groups, n = m.shape
     if len(labels_true) != n:
-        raise InputError(src, "labels_true", f"expected {n} labels (one per column)")
+        raise _bad(src, "labels_true", f"expected {n} labels (one per column)")
     order = _permutation(order, n, src)
     sorted_labels = [str(labels_true[i]) for i in order]
     colours = label_colours(sorted_labels)
@@ -594,11 +599,11 @@ def affinity_matrix(
     d = _array(delta, src, "delta", 3)
     n_f, n, n2 = d.shape
     if n != n2:
-        raise InputError(src, "delta", f"last two axes must be equal, got {d.shape}")
+        raise _bad(src, "delta", f"last two axes must be equal, got {d.shape}")
     if len(framings) != n_f:
-        raise InputError(src, "framings", f"expected {n_f} names (one per slice of delta)")
+        raise _bad(src, "framings", f"expected {n_f} names (one per slice of delta)")
     if len(labels_true) != n:
-        raise InputError(src, "labels_true", f"expected {n} labels")
+        raise _bad(src, "labels_true", f"expected {n} labels")
     order = _permutation(order, n, src)
     d = d[:, order][:, :, order]
     sorted_labels = np.array([str(labels_true[i]) for i in order])
@@ -668,7 +673,7 @@ def affinity_matrix(
 _RUN_KEYS = ("task", "hand", "object0", "object_final", "start", "selected", "framing", "success")
 
 
-def reproductions(
+def reproductions(  # noqa: C901 (one panel per task; to split)
     path: str | os.PathLike,
     runs: Sequence[Mapping],
     *,
@@ -699,15 +704,15 @@ def reproductions(
     path = _check_png_path(path, src)
     task_order = [str(t) for t in task_order]
     if not task_order:
-        raise InputError(src, "task_order", "no tasks")
+        raise _bad(src, "task_order", "no tasks")
     parsed = []
     for i, run in enumerate(runs):
         missing = [k for k in _RUN_KEYS if k not in run]
         if missing:
-            raise InputError(src, f"runs[{i}]", f"missing keys {missing}")
+            raise _bad(src, f"runs[{i}]", f"missing keys {missing}")
         task = str(run["task"])
         if task not in task_order:
-            raise InputError(src, f"runs[{i}].task", f"{task!r} is not in task_order")
+            raise _bad(src, f"runs[{i}].task", f"{task!r} is not in task_order")
         ghost = run.get("ghost")
         parsed.append(
             {
@@ -833,9 +838,9 @@ def _projection(path, data, labels, title, what: str, dpi: float) -> Path:
     path = _check_png_path(path, src)
     data = _array(data, src, what, 2)
     if len(labels) != len(data):
-        raise InputError(src, "labels", f"expected {len(data)} labels (one per row)")
+        raise _bad(src, "labels", f"expected {len(data)} labels (one per row)")
     if data.shape[1] == 0:
-        raise InputError(src, what, "no components")
+        raise _bad(src, what, "no components")
     labels = np.array([str(x) for x in labels])
     colours = label_colours(list(labels))
     k = data.shape[1]
@@ -923,11 +928,11 @@ def context_channels(
     x = _array(contexts, src, "contexts", 2)
     n, n_dims = x.shape
     if n_dims == 0:
-        raise InputError(src, "contexts", "no dimensions")
+        raise _bad(src, "contexts", "no dimensions")
     if len(names) != n_dims:
-        raise InputError(src, "names", f"expected {n_dims} names (one per column)")
+        raise _bad(src, "names", f"expected {n_dims} names (one per column)")
     if len(labels) != n:
-        raise InputError(src, "labels", f"expected {n} labels (one per row)")
+        raise _bad(src, "labels", f"expected {n} labels (one per row)")
     labels = np.array([str(v) for v in labels])
     colours = label_colours(list(labels))
     cats = _label_order(colours)

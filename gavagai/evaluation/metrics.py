@@ -191,6 +191,21 @@ def grouping_scores(labels_true: Sequence[str], labels_pred: np.ndarray) -> dict
     }
 
 
+def majority_tasks(labels: np.ndarray, truth: Sequence[str]) -> dict[int, str | None]:
+    """Group -> the true task most of its members show; ``None`` on a tie (scoring only).
+
+    The one rule for "a group's task" (selection scores, figures, reports): it
+    depends on the members alone, never on set or hash order.
+    """
+    out: dict[int, str | None] = {}
+    labels = np.asarray(labels)
+    for g in sorted({int(x) for x in labels if x >= 0}):
+        best = Counter(str(truth[i]) for i in np.flatnonzero(labels == g)).most_common()
+        tie = len(best) > 1 and best[1][1] == best[0][1]
+        out[g] = None if tie else best[0][0]
+    return out
+
+
 def framing_accuracy(
     group_of_task: Mapping[str, int | None],
     group_framings: Sequence[str] | Mapping[int, str],
@@ -570,7 +585,7 @@ def _plain(x):
     return x
 
 
-def reproduction_success(
+def reproduction_success(  # noqa: PLR0913 (keyword-only)
     response: Response,
     start: np.ndarray,
     object_initial: np.ndarray,

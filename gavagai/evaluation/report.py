@@ -62,59 +62,57 @@ def _reproduction_summary(reps, result, group_tasks) -> dict:
     }
 
 
-def build_report(
-    spec,
-    demos,
-    tests,
-    main,
-    other,
-    evals,
-    reps,
-    tracking_replay,
-    tracking_repro,
-    timing,
-    reps_other=None,
-):
-    ev_main, ev_other = evals[main.variant], evals[other.variant]
+#: Version of ``report.json``'s shape (docs/report.md); 2: any number of learners.
+SCHEMA_VERSION = 2
+
+
+def build_report(spec, demos, tests, results, evals, reps, tracking_replay) -> dict:
+    """``report.json``: the run, then one section per learner (same demonstrations)."""
+    from gavagai.evaluation.tracking import tracking_report
+
     report = {
+        "schema_version": SCHEMA_VERSION,
         "experiment": spec.name,
         "seed": spec.seed,
-        "learner": main.variant,
+        "main_learner": next(iter(results)),
         "n_demonstrations": len(demos),
         "n_tests": len(tests),
         "candidate_framings": list(spec.framings),
-        "grouping": ev_main["grouping"],
-        "framing_accuracy": ev_main["framing_accuracy"],
-        "framing": ev_main["framing"],
-        "selection_accuracy": ev_main["selection_accuracy"],
-        "selection_per_task": ev_main["selection_per_task"],
-        "groups": _groups(main, demos),
-        "reproduction": _reproduction_summary(reps, main, ev_main["group_tasks"]),
         "tracking": {
             "replay_rms_mm": tracking_replay["overall"].get("position_rms_mm"),
             "replay_max_mm": tracking_replay["overall"].get("position_max_mm"),
-            "reproduction_rms_mm": tracking_repro["overall"].get("position_rms_mm"),
-            "reproduction_max_mm": tracking_repro["overall"].get("position_max_mm"),
             "replay": tracking_replay,
-            "reproduction": tracking_repro,
         },
-        other.variant: {
-            "grouping": ev_other["grouping"],
-            "framing_accuracy": ev_other["framing_accuracy"],
-            "framing": ev_other["framing"],
-            "selection_accuracy": ev_other["selection_accuracy"],
-            "selection_per_task": ev_other["selection_per_task"],
-            "groups": _groups(other, demos),
-            **(
-                {"reproduction": _reproduction_summary(reps_other, other, ev_other["group_tasks"])}
-                if reps_other is not None
-                else {}
-            ),
+        "learners": {
+            name: _learner_section(
+                res,
+                evals[name],
+                reps[name],
+                demos,
+                tracking_report({r.test.id: r.run for r in reps[name]}),
+            )
+            for name, res in results.items()
         },
         "paper_reports": PAPER_REPORTS.get(spec.name, ""),
-        "timing_s": timing,
     }
     return _jsonable(report)
+
+
+def _learner_section(result, ev: dict, reps, demos, tracking: dict) -> dict:
+    return {
+        "grouping": ev["grouping"],
+        "framing_accuracy": ev["framing_accuracy"],
+        "framing": ev["framing"],
+        "selection_accuracy": ev["selection_accuracy"],
+        "selection_per_task": ev["selection_per_task"],
+        "groups": _groups(result, demos),
+        "reproduction": _reproduction_summary(reps, result, ev["group_tasks"]),
+        "tracking": {
+            "reproduction_rms_mm": tracking["overall"].get("position_rms_mm"),
+            "reproduction_max_mm": tracking["overall"].get("position_max_mm"),
+            "reproduction": tracking,
+        },
+    }
 
 
 def _groups(result, demos) -> list[dict]:
@@ -156,36 +154,15 @@ def _fmt(x, pct=False):
 
 
 def report_markdown(report: dict) -> str:
-    main = report["learner"]
-    other = "paper" if main == "default" else "default"
-    o = report[other]
-    g, og = report["grouping"], o["grouping"]
+    """``report.md``: every learner side by side, then groups, tasks, runs, tracking."""
+    L = report["learners"]
     lines = [
         f"# {report['experiment']}: report (seed {report['seed']})",
         "",
         f"{report['n_demonstrations']} unlabelled demonstrations, {report['n_tests']} test "
         f"contexts; candidate framings: {', '.join(report['candidate_framings'])}.",
         "",
-        "## Learners side by side (same demonstrations)",
-        "",
-        f"| measure | {main} learner | {other} learner |",
-        "|---|---:|---:|",
-        f"| grouping ARI | {_fmt(g['ari'])} | {_fmt(og['ari'])} |",
-        f"| groups found | {g['n_groups']} | {og['n_groups']} |",
-        f"| tasks recovered exactly | {g['tasks_recovered']}/{g['n_tasks']} | "
-        f"{og['tasks_recovered']}/{og['n_tasks']} |",
-        f"| framings right | {_fmt(report['framing_accuracy'], True)} | "
-        f"{_fmt(o['framing_accuracy'], True)} |",
-        f"| group selection | {_fmt(report['selection_accuracy'], True)} | "
-        f"{_fmt(o['selection_accuracy'], True)} |",
-        f"| reproduction success | {report['reproduction']['n_success']}/"
-        f"{report['reproduction']['n']} | "
-        + (
-            f"{o['reproduction']['n_success']}/{o['reproduction']['n']} |"
-            if "reproduction" in o
-            else "(not run) |"
-        ),
-        "",
+        *_side_by_side(L),
     ]
     if report.get("paper_reports"):
         lines += [f"The paper reports: {report['paper_reports']}.", ""]
@@ -194,45 +171,93 @@ def report_markdown(report: dict) -> str:
         "the readings listed in docs/learners.md; the default learner's changes and the "
         "measurements behind them are listed there too.",
         "",
+        "## Groups",
+        "",
     ]
-    lines += ["## Groups", ""]
-    for name, groups in ((main, report["groups"]), (other, o["groups"])):
-        lines += [
-            f"**{name} learner**",
-            "",
-            "| group | framing | members (true task) |",
-            "|---:|---|---|",
-        ]
-        for gr in groups:
-            label = "ungrouped" if gr["group"] < 0 else str(gr["group"])
-            members = ", ".join(
-                f"{m} ({t})" for m, t in zip(gr["members"], gr["true_tasks"], strict=True)
-            )
-            lines.append(f"| {label} | {gr['framing'] or '-'} | {members} |")
-        lines.append("")
-    lines += [
-        "## Per task",
+    for name, sec in L.items():
+        lines += _groups_markdown(name, sec["groups"])
+    for name, sec in L.items():
+        lines += _per_task_markdown(name, sec)
+    main = report["main_learner"]
+    lines += _runs_markdown(main, L[main]["reproduction"]["runs"])
+    lines += _tracking_markdown(report)
+    lines += ["## Figures", ""]
+    lines += [f"![{f}](figures/{f})" for f in report.get("figures", [])]
+    lines += ["", "## Timing (s)", "", "| stage | seconds |", "|---|---:|"]
+    lines += [f"| {k} | {v:.2f} |" for k, v in report.get("timing_s", {}).items()]
+    return "\n".join(lines) + "\n"
+
+
+def _side_by_side(L: dict) -> list[str]:
+    names = list(L)
+
+    def row(label, fn):
+        return f"| {label} | " + " | ".join(fn(L[n]) for n in names) + " |"
+
+    return [
+        "## Learners side by side (same demonstrations)",
+        "",
+        "| measure | " + " | ".join(f"{n} learner" for n in names) + " |",
+        "|---|" + "---:|" * len(names),
+        row("grouping ARI", lambda o: _fmt(o["grouping"]["ari"])),
+        row("groups found", lambda o: str(o["grouping"]["n_groups"])),
+        row(
+            "tasks recovered exactly",
+            lambda o: f"{o['grouping']['tasks_recovered']}/{o['grouping']['n_tasks']}",
+        ),
+        row("framings right", lambda o: _fmt(o["framing_accuracy"], True)),
+        row("group selection", lambda o: _fmt(o["selection_accuracy"], True)),
+        row(
+            "reproduction success",
+            lambda o: f"{o['reproduction']['n_success']}/{o['reproduction']['n']}",
+        ),
+        "",
+    ]
+
+
+def _groups_markdown(name: str, groups: list[dict]) -> list[str]:
+    lines = [
+        f"**{name} learner**",
+        "",
+        "| group | framing | members (true task) |",
+        "|---:|---|---|",
+    ]
+    for gr in groups:
+        label = "ungrouped" if gr["group"] < 0 else str(gr["group"])
+        members = ", ".join(
+            f"{m} ({t})" for m, t in zip(gr["members"], gr["true_tasks"], strict=True)
+        )
+        lines.append(f"| {label} | {gr['framing'] or '-'} | {members} |")
+    return [*lines, ""]
+
+
+def _per_task_markdown(name: str, sec: dict) -> list[str]:
+    lines = [
+        f"## Per task ({name} learner)",
         "",
         "| task | recovered | framing | selection | reproduction success |",
         "|---|---|---|---:|---:|",
     ]
-    per = report["reproduction"]["per_task"]
-    for task, rec in g["per_task"].items():
-        fr = report["framing"].get("per_task", {}).get(task)
+    per = sec["reproduction"]["per_task"]
+    for task, rec in sec["grouping"]["per_task"].items():
+        fr = sec["framing"].get("per_task", {}).get(task)
         row = per.get(task, {})
         lines.append(
             f"| {task} | {_fmt(rec)} | {_fmt(fr)} | "
-            f"{_fmt(report['selection_per_task'].get(task), True)} | "
+            f"{_fmt(sec['selection_per_task'].get(task), True)} | "
             f"{row.get('n_success', 0)}/{row.get('n', 0)} |"
         )
-    lines += [
-        "",
-        "## Reproductions",
+    return [*lines, ""]
+
+
+def _runs_markdown(name: str, runs: list[dict]) -> list[str]:
+    lines = [
+        f"## Reproductions ({name} learner)",
         "",
         "| test | task | selected group (its task) | framing | success | metrics |",
         "|---|---|---|---|---|---|",
     ]
-    for r in report["reproduction"]["runs"]:
+    for r in runs:
         m = {k: v for k, v in r.get("metrics", {}).items() if isinstance(v, int | float)}
         ms = ", ".join(f"{k}={v:.3g}" for k, v in list(m.items())[:5])
         if r.get("failed"):
@@ -241,110 +266,49 @@ def report_markdown(report: dict) -> str:
             f"| {r['test']} | {r['task']} | {r['group']} ({r['group_task']}) | "
             f"{r['framing']} | {_fmt(bool(r['success']))} | {ms} |"
         )
+    return [*lines, ""]
+
+
+def _tracking_markdown(report: dict) -> list[str]:
     t = report["tracking"]
-    lines += [
-        "",
+    lines = [
         "## Tracking",
         "",
         f"Kinesthetic replay of the demonstrations: position error RMS "
-        f"{_fmt(t['replay_rms_mm'])} mm (max {_fmt(t['replay_max_mm'])} mm); closed-loop "
-        f"reproductions: RMS {_fmt(t['reproduction_rms_mm'])} mm (max "
-        f"{_fmt(t['reproduction_max_mm'])} mm), after the first "
-        f"{t['replay']['settle_s']} s.",
-        "",
-        "### Replays",
-        "",
-        tracking_markdown(t["replay"]),
-        "### Reproductions",
-        "",
-        tracking_markdown(t["reproduction"]),
-        "## Figures",
+        f"{_fmt(t['replay_rms_mm'])} mm (max {_fmt(t['replay_max_mm'])} mm), after the "
+        f"first {t['replay']['settle_s']} s.",
         "",
     ]
-    for f in report.get("figures", []):
-        lines.append(f"![{f}](figures/{f})")
-    lines += ["", "## Timing (s)", "", "| stage | seconds |", "|---|---:|"]
-    for k, v in report["timing_s"].items():
-        lines.append(f"| {k} | {v:.2f} |")
-    return "\n".join(lines) + "\n"
+    for name, sec in report["learners"].items():
+        r = sec["tracking"]
+        lines.append(
+            f"Closed-loop reproductions ({name} learner): RMS "
+            f"{_fmt(r['reproduction_rms_mm'])} mm (max {_fmt(r['reproduction_max_mm'])} mm)."
+        )
+    lines += ["", "### Replays", "", tracking_markdown(t["replay"])]
+    main = report["main_learner"]
+    lines += [f"### Reproductions ({main} learner)", ""]
+    lines += [tracking_markdown(report["learners"][main]["tracking"]["reproduction"])]
+    return lines
 
 
 def write_report(folder: Path, report: dict) -> None:
-    (folder / "report.json").write_text(json.dumps(report, indent=1))
-    (folder / "report.md").write_text(report_markdown(report))
+    from gavagai.io import write_text_atomic
+
+    write_text_atomic(folder / "report.json", json.dumps(report, indent=1))
+    write_text_atomic(folder / "report.md", report_markdown(report))
 
 
-def write_figures(
-    folder: Path, spec, demos, tests, main, other, reps, reps_other=None
-) -> list[str]:
+def write_figures(folder: Path, spec, demos, tests, results: dict, reps: dict) -> list[str]:
+    """Every figure of the run (docs/report.md); returns the file names."""
     from gavagai.evaluation import figures
-    from gavagai.perception.framings import get_framing
-    from gavagai.teacher.responses import nominal_shape
 
     folder.mkdir(parents=True, exist_ok=True)
-    names = []
     truth = [d.task for d in demos]
-    order = np.argsort([spec.task_names.index(t) for t in truth], kind="stable")
-    for res in (main, other):
-        L = res.learner
-        framed = {
-            f: [get_framing(f).states(d.perceived["hand"], d.object, d.start) for d in demos]
-            for f in spec.framings
-        }
-        maj = {}
-        for g in range(L.n_groups_):
-            m = [truth[i] for i in np.flatnonzero(L.labels_ == g)]
-            maj[g] = max(set(m), key=m.count)
-        group_names = [f"group {g} (true: {maj[g]})" for g in range(L.n_groups_)]
-        enc = res.encoder
-        cols = enc.names_
-        speech_idx = [i for i, n in enumerate(cols) if n.startswith("speech.")]
-        gest_idx = [i for i, n in enumerate(cols) if n.startswith("gesture.")]
-        figures.grouped_demonstrations(
-            folder / f"groups_{res.variant}.png",
-            framed=framed,
-            labels=L.labels_,
-            group_framings=L.group_framings_,
-            group_names=group_names,
-            objects=np.array([d.object for d in demos]),
-            speech=res.demo_contexts[:, speech_idx],
-            starts=np.array([d.start for d in demos]),
-            gestures=res.demo_contexts[:, gest_idx] if gest_idx else None,
-            title=f"{spec.name}: grouped demonstrations ({res.variant} learner)",
-        )
-        names.append(f"groups_{res.variant}.png")
-        figures.affinity_matrix(
-            folder / f"distances_{res.variant}.png",
-            L.delta_,
-            list(spec.framings),
-            order,
-            truth,
-            title=f"policy distance per framing ({res.variant})",
-        )
-        names.append(f"distances_{res.variant}.png")
-        if L.memberships_ is not None:
-            figures.membership_matrix(
-                folder / f"memberships_{res.variant}.png",
-                L.memberships_,
-                order,
-                truth,
-                title=f"Algorithm 1 memberships ({res.variant})",
-            )
-            names.append(f"memberships_{res.variant}.png")
-        for channel, idx, draw in (
-            ("speech", speech_idx, figures.speech_projection),
-            ("gesture", gest_idx, figures.gesture_projection),
-        ):
-            if not idx:
-                continue
-            name = f"{channel}_{res.variant}.png"
-            draw(
-                folder / name,
-                np.concatenate([res.demo_contexts[:, idx], res.test_contexts[:, idx]]),
-                truth + [f"test {t.task}" for t in tests],
-                title=f"{channel} projection ({len(idx)}-D; first 3 shown) - {res.variant}",
-            )
-            names.append(name)
+    names = []
+    for name, res in results.items():
+        names += _learner_figures(folder, spec, demos, tests, name, res)
+    main = results[next(iter(results))]
     figures.context_channels(
         folder / "context.png",
         main.demo_contexts,
@@ -353,36 +317,101 @@ def write_figures(
         title="context dimensions of the demonstrations (coloured by true task)",
     )
     names.append("context.png")
-    for res, rs, fname in (
-        (main, reps, "reproductions.png"),
-        (other, reps_other, f"reproductions_{other.variant}.png"),
-    ):
-        if rs is None:
-            continue
-        runs = []
-        for r in rs:
-            task = spec.task(r.test.task)
-            runs.append(
-                {
-                    "task": r.test.task,
-                    "hand": r.run.hand,
-                    "object0": r.test.object,
-                    "object_final": r.run.object[-1],
-                    "start": r.test.start,
-                    "selected": f"group {r.group}",
-                    "framing": res.learner.group_framings_[r.group],
-                    "success": bool(r.success["success"]),
-                    "ghost": nominal_shape(task.response, r.test.start, r.test.object),
-                }
-            )
-        figures.reproductions(
-            folder / fname,
-            runs,
-            task_order=list(spec.task_names),
-            title=f"{spec.name}: reproductions ({res.variant} learner)",
-        )
-        names.append(fname)
+    for name, res in results.items():
+        names.append(_reproductions_figure(folder, spec, name, res, reps[name]))
     return names
+
+
+def _channel_columns(encoder, channel: str) -> list[int]:
+    return [i for i, n in enumerate(encoder.names_) if n.startswith(f"{channel}.")]
+
+
+def _learner_figures(folder: Path, spec, demos, tests, name: str, res) -> list[str]:
+    from gavagai.evaluation import figures
+    from gavagai.evaluation.metrics import majority_tasks
+    from gavagai.perception.framings import get_framing
+
+    L = res.learner
+    truth = [d.task for d in demos]
+    order = np.argsort([spec.task_names.index(t) for t in truth], kind="stable")
+    framed = {
+        f: [get_framing(f).states(d.perceived["hand"], d.object, d.start) for d in demos]
+        for f in spec.framings
+    }
+    maj = majority_tasks(L.labels_, truth)
+    speech_idx = _channel_columns(res.encoder, "speech")
+    gest_idx = _channel_columns(res.encoder, "gesture")
+    figures.grouped_demonstrations(
+        folder / f"groups_{name}.png",
+        framed=framed,
+        labels=L.labels_,
+        group_framings=L.group_framings_,
+        group_names=[f"group {g} (true: {maj.get(g) or 'tie'})" for g in range(L.n_groups_)],
+        objects=np.array([d.object for d in demos]),
+        speech=res.demo_contexts[:, speech_idx],
+        starts=np.array([d.start for d in demos]),
+        gestures=res.demo_contexts[:, gest_idx] if gest_idx else None,
+        title=f"{spec.name}: grouped demonstrations ({name} learner)",
+    )
+    figures.affinity_matrix(
+        folder / f"distances_{name}.png",
+        L.delta_,
+        list(spec.framings),
+        order,
+        truth,
+        title=f"policy distance per framing ({name})",
+    )
+    names = [f"groups_{name}.png", f"distances_{name}.png"]
+    if L.memberships_ is not None:
+        figures.membership_matrix(
+            folder / f"memberships_{name}.png",
+            L.memberships_,
+            order,
+            truth,
+            title=f"Algorithm 1 memberships ({name})",
+        )
+        names.append(f"memberships_{name}.png")
+    for channel, idx, draw in (
+        ("speech", speech_idx, figures.speech_projection),
+        ("gesture", gest_idx, figures.gesture_projection),
+    ):
+        if idx:
+            draw(
+                folder / f"{channel}_{name}.png",
+                np.concatenate([res.demo_contexts[:, idx], res.test_contexts[:, idx]]),
+                truth + [f"test {t.task}" for t in tests],
+                title=f"{channel} projection ({len(idx)}-D; first 3 shown) - {name}",
+            )
+            names.append(f"{channel}_{name}.png")
+    return names
+
+
+def _reproductions_figure(folder: Path, spec, name: str, res, reps) -> str:
+    from gavagai.evaluation import figures
+    from gavagai.teacher.responses import nominal_shape
+
+    runs = [
+        {
+            "task": r.test.task,
+            "hand": r.run.hand,
+            "object0": r.test.object,
+            "object_final": r.run.object[-1],
+            "start": r.test.start,
+            "selected": f"group {r.group}",
+            "framing": res.learner.group_framings_[r.group],
+            "success": bool(r.success["success"]),
+            "ghost": nominal_shape(spec.task(r.test.task).response, r.test.start, r.test.object),
+        }
+        for r in reps
+    ]
+    fname = f"reproductions_{name}.png"
+    figures.reproductions(
+        folder / fname,
+        runs,
+        task_order=list(spec.task_names),
+        title=f"{spec.name}: reproductions ({name} learner)",
+    )
+    return fname
 
 
 def write_videos(folder: Path, spec, reps, main, progress=None) -> None:
@@ -406,75 +435,80 @@ def write_videos(folder: Path, spec, reps, main, progress=None) -> None:
 
 
 def sweep_row(report: dict) -> dict:
-    """One seed's figures for both learners (the sweep table's row)."""
-    other = "paper" if report["learner"] == "default" else "default"
-    row = {"seed": report["seed"]}
-    for name, r in ((report["learner"], report), (other, report[other])):
+    """One seed's headline figures for every learner (the sweep table's row)."""
+    row = {"seed": report["seed"], "learners": {}}
+    for name, r in report["learners"].items():
         g = r["grouping"]
-        row[name] = {
+        row["learners"][name] = {
             "ari": g["ari"],
             "tasks_recovered": g["tasks_recovered"],
             "n_tasks": g["n_tasks"],
             "n_groups": g["n_groups"],
             "framing_accuracy": r["framing_accuracy"],
             "selection_accuracy": r["selection_accuracy"],
+            "reproduction_success": r["reproduction"]["success_rate"],
+            "per_task_recovered": {t: bool(v) for t, v in g["per_task"].items()},
         }
-    row[report["learner"]]["reproduction_success"] = report["reproduction"]["success_rate"]
-    if "reproduction" in report[other]:
-        row[other]["reproduction_success"] = report[other]["reproduction"]["success_rate"]
-    row["per_task_recovered"] = {t: bool(v) for t, v in report["grouping"]["per_task"].items()}
     return row
 
 
+_SWEEP_COLUMNS = (
+    ("ARI", "ari", "{:.3f}"),
+    ("tasks", "tasks_recovered", "{:.2f}"),
+    ("framing", "framing_accuracy", "pct"),
+    ("selection", "selection_accuracy", "pct"),
+    ("reproduction", "reproduction_success", "pct"),
+)
+
+
+def _cell(value, fmt: str, n_tasks=None) -> str:
+    if fmt == "pct":
+        return f"{100 * value:.0f}%"
+    if n_tasks is not None:
+        return f"{value}/{n_tasks}"
+    return fmt.format(value)
+
+
 def sweep_markdown(name: str, rows: list[dict]) -> str:
+    """``sweep.md``: a row per seed, the means, and per-task recovery counts."""
+    learners = list(rows[0]["learners"])
+    head = [f"{who} {label}" for who in learners for label, _, _ in _SWEEP_COLUMNS]
     lines = [
         f"# {name}: seeds {rows[0]['seed']}-{rows[-1]['seed']}",
         "",
-        "Both learners on the same demonstrations of each seed (`gavagai sweep`).",
+        "Every learner on the same demonstrations of each seed (`gavagai sweep`).",
         "",
-        "| seed | default ARI | default tasks | default framing | default selection | "
-        "default reproduction | paper ARI | paper tasks | paper framing | paper selection | "
-        "paper reproduction |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| seed | " + " | ".join(head) + " |",
+        "|---:|" + "---:|" * len(head),
     ]
     for r in rows:
-        d, p = r["default"], r["paper"]
-        lines.append(
-            f"| {r['seed']} | {d['ari']:.3f} | {d['tasks_recovered']}/{d['n_tasks']} | "
-            f"{100 * d['framing_accuracy']:.0f}% | {100 * d['selection_accuracy']:.0f}% | "
-            f"{100 * d.get('reproduction_success', float('nan')):.0f}% | {p['ari']:.3f} | "
-            f"{p['tasks_recovered']}/{p['n_tasks']} | {100 * p['framing_accuracy']:.0f}% | "
-            f"{100 * p['selection_accuracy']:.0f}% | "
-            f"{100 * p.get('reproduction_success', float('nan')):.0f}% |"
-        )
-
-    def mean(k, who):
-        return float(np.mean([r[who].get(k, np.nan) for r in rows]))
-
-    n_all = {
-        w: sum(r[w]["tasks_recovered"] == r[w]["n_tasks"] for r in rows)
-        for w in ("default", "paper")
-    }
-    lines += [
-        f"| **mean** | {mean('ari', 'default'):.3f} | {mean('tasks_recovered', 'default'):.2f} | "
-        f"{100 * mean('framing_accuracy', 'default'):.0f}% | "
-        f"{100 * mean('selection_accuracy', 'default'):.0f}% | "
-        f"{100 * mean('reproduction_success', 'default'):.0f}% | {mean('ari', 'paper'):.3f} | "
-        f"{mean('tasks_recovered', 'paper'):.2f} | "
-        f"{100 * mean('framing_accuracy', 'paper'):.0f}% | "
-        f"{100 * mean('selection_accuracy', 'paper'):.0f}% | "
-        f"{100 * mean('reproduction_success', 'paper'):.0f}% |",
-        "",
-        f"All tasks recovered: default in {n_all['default']} of {len(rows)} seeds, paper in "
-        f"{n_all['paper']} of {len(rows)}.",
-        "",
-        "Per task, seeds in which the default learner recovered it exactly:",
-        "",
+        cells = []
+        for who in learners:
+            o = r["learners"][who]
+            for _, key, fmt in _SWEEP_COLUMNS:
+                n = o["n_tasks"] if key == "tasks_recovered" else None
+                cells.append(_cell(o[key], fmt, n))
+        lines.append(f"| {r['seed']} | " + " | ".join(cells) + " |")
+    means = [
+        _cell(float(np.mean([r["learners"][who][key] for r in rows])), fmt)
+        for who in learners
+        for _, key, fmt in _SWEEP_COLUMNS
     ]
-    tasks = list(rows[0]["per_task_recovered"])
-    lines.append("| " + " | ".join(tasks) + " |")
-    lines.append("|" + "---:|" * len(tasks))
-    lines.append(
-        "| " + " | ".join(str(sum(r["per_task_recovered"][t] for r in rows)) for t in tasks) + " |"
-    )
+    lines += ["| **mean** | " + " | ".join(means) + " |", ""]
+    for who in learners:
+        n_all = sum(
+            r["learners"][who]["tasks_recovered"] == r["learners"][who]["n_tasks"] for r in rows
+        )
+        lines.append(f"All tasks recovered by the {who} learner in {n_all} of {len(rows)} seeds.")
+    tasks = list(rows[0]["learners"][learners[0]]["per_task_recovered"])
+    lines += [
+        "",
+        "Per task, seeds in which each learner recovered it exactly:",
+        "",
+        "| learner | " + " | ".join(tasks) + " |",
+        "|---|" + "---:|" * len(tasks),
+    ]
+    for who in learners:
+        counts = [sum(r["learners"][who]["per_task_recovered"][t] for r in rows) for t in tasks]
+        lines.append(f"| {who} | " + " | ".join(map(str, counts)) + " |")
     return "\n".join(lines) + "\n"

@@ -37,8 +37,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from gavagai.errors import InputError
-
 LOG_2PI = float(np.log(2.0 * np.pi))
 INITS = ("axis", "kmeans++")
 _INIT_CODES = {"axis": 0, "kmeans++": 1}
@@ -412,7 +410,7 @@ def em(z, n_iter, tol, ridge, min_mass, weights, means, covs, resp, work_chol, w
 def _as_ridge(reg: float | np.ndarray, d: int) -> np.ndarray:
     ridge = np.broadcast_to(np.asarray(reg, dtype=float), (d,)).copy()
     if not np.all(np.isfinite(ridge)) or np.any(ridge < 0):
-        raise InputError(None, "reg", f"must be finite and >= 0, got {reg!r}")
+        raise ValueError(f"reg: must be finite and >= 0, got {reg!r}")
     return ridge
 
 
@@ -490,13 +488,13 @@ def fit_gmm(
     z = _check_data(z)
     n, d = z.shape
     if isinstance(n_components, bool) or int(n_components) != n_components or n_components < 1:
-        raise InputError(None, "n_components", f"must be a positive integer, got {n_components!r}")
+        raise ValueError(f"n_components: must be a positive integer, got {n_components!r}")
     if isinstance(init, GaussianMixtureParams):
         w = np.array(init.weights, dtype=float)
         mu = np.array(init.means, dtype=float)
         cov = np.array(init.covariances, dtype=float)
         if w.shape != (n_components,) or mu.shape != (n_components, d):
-            raise InputError(None, "init", "starting parameters do not match (K, d)")
+            raise ValueError("init: starting parameters do not match (K, d)")
     else:
         p = initial_params(
             z,
@@ -528,14 +526,14 @@ def fit_gmm(
 
 def _init_code(init: str) -> int:
     if init not in _INIT_CODES:
-        raise InputError(None, "init", f"must be one of {INITS}, got {init!r}")
+        raise ValueError(f"init: must be one of {INITS}, got {init!r}")
     return _INIT_CODES[init]
 
 
 def _check_data(z: np.ndarray) -> np.ndarray:
     z = np.ascontiguousarray(z, dtype=float)
     if z.ndim != 2 or z.shape[0] < 1 or z.shape[1] < 1:
-        raise InputError(None, "z", f"must be a non-empty 2-D array, got shape {z.shape}")
+        raise ValueError(f"z: must be a non-empty 2-D array, got shape {z.shape}")
     if not np.all(np.isfinite(z)):
-        raise InputError(None, "z", "contains NaN or infinity")
+        raise ValueError("z: contains NaN or infinity")
     return z

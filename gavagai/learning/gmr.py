@@ -17,12 +17,11 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from gavagai.errors import InputError
 from gavagai.learning.gmm import backward_solve_t, cholesky_jitter, forward_solve
 
 
 @numba.njit(cache=True)
-def condition_one(weights, means, covs, xq, n_inputs, out, log_h, y_comp, chol, diff, sol, sol2):
+def condition_one(weights, means, covs, xq, n_inputs, out, log_h, y_comp, chol, diff, sol, sol2):  # noqa: PLR0913
     """E[y | x = xq] of one mixture into ``out`` (dy,); ``log_h`` gets log h_i(xq).
 
     The work arrays are passed in so that a caller looping over many queries
@@ -110,11 +109,11 @@ def gmr_predict(
     if x.ndim == 1:
         x = x[None, :]
     if mu.ndim != 2 or w.shape != (mu.shape[0],) or cov.shape != (*mu.shape, mu.shape[1]):
-        raise InputError(None, "means", "weights (K,), means (K, d), covariances (K, d, d) needed")
+        raise ValueError("means: weights (K,), means (K, d), covariances (K, d, d) needed")
     if x.ndim != 2 or not 0 < x.shape[1] < mu.shape[1]:
-        raise InputError(None, "x", f"must be (n, dx) with 0 < dx < {mu.shape[1]}")
+        raise ValueError(f"x: must be (n, dx) with 0 < dx < {mu.shape[1]}")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(cov)) and np.all(w > 0)):
-        raise InputError(None, "x", "queries and covariances must be finite, weights > 0")
+        raise ValueError("x: queries and covariances must be finite, weights > 0")
     out = np.empty((x.shape[0], mu.shape[1] - x.shape[1]))
     log_h = np.empty((x.shape[0], w.shape[0]))
     _condition_many(w, mu, cov, x, out, log_h)

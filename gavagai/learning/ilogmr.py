@@ -20,7 +20,6 @@ from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from gavagai.errors import InputError
 from gavagai.learning.gmm import (
     _INIT_CODES,
     INITS,
@@ -38,7 +37,7 @@ _GLOBAL_SCALE_FLOOR = 1e-6
 
 
 @numba.njit(cache=True)
-def _predict_kernel(
+def _predict_kernel(  # noqa: PLR0913 (numba kernel)
     zs, idx, xq, n_comp, n_iter, n_lloyd, tol, reg, min_mass, init_code, uniforms, clip, out
 ):
     """Local EM + GMR for every query; arrays in the globally standardised space."""
@@ -155,7 +154,7 @@ class ILOGMR(RegressorMixin, BaseEstimator):
         :class:`scipy.spatial.cKDTree` over standardised ``X_fit_``.
     """
 
-    def __init__(
+    def __init__(  # noqa: PLR0913 (estimator parameters)
         self,
         n_neighbors: int = 30,
         n_components: int = 3,
@@ -199,15 +198,12 @@ class ILOGMR(RegressorMixin, BaseEstimator):
         X, Y = self._validate(X, Y, reset=False)
         Y = Y.reshape(len(Y), -1)
         if Y.shape[1] != self.n_outputs_:
-            raise InputError(None, "Y", f"expected {self.n_outputs_} outputs, got {Y.shape[1]}")
+            raise ValueError(f"Y: expected {self.n_outputs_} outputs, got {Y.shape[1]}")
         self._store(np.vstack([self.X_fit_, X]), np.vstack([self.Y_fit_, Y]))
         return self
 
     def _validate(self, X, Y, reset: bool):
-        try:
-            return validate_data(self, X, Y, reset=reset, multi_output=True, y_numeric=True)
-        except ValueError as err:  # same message, as the project's input error
-            raise InputError(None, "X, Y", str(err)) from err
+        return validate_data(self, X, Y, reset=reset, multi_output=True, y_numeric=True)
 
     def _store(self, X: np.ndarray, Y: np.ndarray) -> None:
         self.X_fit_ = np.array(X, dtype=float)
@@ -229,19 +225,17 @@ class ILOGMR(RegressorMixin, BaseEstimator):
         for name in ("n_neighbors", "n_components", "n_iter"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise InputError(None, name, f"must be a positive integer, got {v!r}")
+                raise ValueError(f"{name}: must be a positive integer, got {v!r}")
         for name in ("tol", "reg", "min_mass"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float, np.floating)) and np.isfinite(v) and v >= 0):
-                raise InputError(None, name, f"must be a finite number >= 0, got {v!r}")
+                raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
         if self.init not in INITS:
-            raise InputError(None, "init", f"must be one of {INITS}, got {self.init!r}")
+            raise ValueError(f"init: must be one of {INITS}, got {self.init!r}")
         if self.scaling not in ("feature", "isotropic"):
-            raise InputError(
-                None, "scaling", f"must be 'feature' or 'isotropic', got {self.scaling!r}"
-            )
+            raise ValueError(f"scaling: must be 'feature' or 'isotropic', got {self.scaling!r}")
         if self.clip is not None and not (np.isfinite(self.clip) and self.clip >= 0):
-            raise InputError(None, "clip", f"must be None or a number >= 0, got {self.clip!r}")
+            raise ValueError(f"clip: must be None or a number >= 0, got {self.clip!r}")
 
     # --------------------------------------------------------------- predicting
     def predict(self, X: np.ndarray) -> np.ndarray:
@@ -260,12 +254,9 @@ class ILOGMR(RegressorMixin, BaseEstimator):
             and X.shape[0] > 0
         )
         if not fast:
-            try:
-                X = validate_data(self, X, reset=False)
-            except ValueError as err:
-                raise InputError(None, "X", str(err)) from err
+            X = validate_data(self, X, reset=False)
         elif not np.isfinite(X).all():
-            raise InputError(None, "X", "Input X contains NaN or infinity.")
+            raise ValueError("X: Input X contains NaN or infinity.")
         out = np.empty((X.shape[0], self.n_outputs_))
         if X.shape[0]:
             xs = (X - self.x_mean_) / self.x_scale_

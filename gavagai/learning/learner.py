@@ -208,7 +208,7 @@ class Learner:
     random_state : int or None
     """
 
-    def __init__(
+    def __init__(  # noqa: PLR0913 (estimator parameters)
         self,
         framings: Sequence[str],
         variant: str = "default",

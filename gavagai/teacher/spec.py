@@ -28,7 +28,6 @@ from gavagai.errors import InputError
 __all__ = [
     "DIRECTIONS",
     "FRAMINGS",
-    "LEARNERS",
     "RESPONSE_KINDS",
     "Box",
     "Circle",
@@ -66,10 +65,6 @@ FRAMINGS: tuple[str, ...] = (
     "start-origin",
     "start-object",
 )
-
-#: Learner configurations: "default" (this project's choices) or "paper" (the
-#: paper's algorithm as printed, read as in the notes).
-LEARNERS: tuple[str, ...] = ("default", "paper")
 
 #: Drawing directions seen from above with y away from the robot.
 DIRECTIONS: tuple[str, ...] = ("ccw", "cw")
@@ -575,7 +570,7 @@ def _show(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSpec:
+def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSpec:  # noqa: C901
     """Check a spec given as a dict (as :mod:`tomllib` reads it) and build it.
 
     Parameters
@@ -601,7 +596,9 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
     seed = p.integer(data.get("seed", 0), "seed", lo=0)
     demos = p.integer(data.get("demos_per_task", 4), "demos_per_task", lo=2)
     tests = p.integer(data.get("tests_per_task", 4), "tests_per_task", lo=0)
-    learner = p.string(data.get("learner", "default"), "learner", LEARNERS)
+    from gavagai.learning.presets import LEARNERS  # the one registry of learners
+
+    learner = p.string(data.get("learner", "default"), "learner", tuple(LEARNERS))
     voices = p.string(data.get("speech_voices", "one"), "speech_voices", SPEECH_VOICES)
     rate = p.number(data.get("control_rate_hz", 20.0), "control_rate_hz", lo=1.0, hi=1000.0)
 

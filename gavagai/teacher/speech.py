@@ -369,7 +369,7 @@ class Speaker:
     saying it four times would.
     """
 
-    def __init__(
+    def __init__(  # noqa: PLR0913 (teacher parameters)
         self,
         many_voices: bool = False,
         random_state=None,
