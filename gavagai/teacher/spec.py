@@ -627,9 +627,12 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
         )
 
     raw_tasks = data["tasks"]
-    if not isinstance(raw_tasks, list) or not raw_tasks:
-        raise p.fail("tasks", "expected at least one [[tasks]] table")
+    if not isinstance(raw_tasks, list):
+        raise p.fail("tasks", f"expected [[tasks]] tables, got {_show(raw_tasks)}")
+    if not raw_tasks:
+        raise p.fail("tasks", "empty: expected at least one [[tasks]] table")
     tasks: list[Task] = []
+    fields: list[tuple[str, str, str]] = []
     for i, raw in enumerate(raw_tasks):
         w = f"tasks[{i}]"
         t = p.table(raw, w)
@@ -651,7 +654,16 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
                 start=p.box(t["start"], f"{w}.start") if "start" in t else defaults.start,
             )
         )
+        fields.append(
+            tuple(
+                f"{w}.{k}" if k in t or k == "response" else f"defaults.{k}"
+                for k in ("response", "object", "start")
+            )
+        )
     _check_triggers_distinct(p, tasks)
+    from gavagai.teacher.workspace import check_tasks_reachable
+
+    check_tasks_reachable(tasks, fields, src)
 
     return ExperimentSpec(
         name=name,
