@@ -98,10 +98,28 @@ def _episode(
         object_contact=task.response.kind == "push",
     )
     if role == "demo":
-        ep.path_t, ep.path_xy = responses.response_path(
-            task.response, start, obj, rng, rate_hz=100.0
-        )
+        t, xy = responses.response_path(task.response, start, obj, rng, rate_hz=100.0)
+        ep.path_t, ep.path_xy = _whole_periods(t, xy, spec.control_rate_hz)
     return ep
+
+
+def _whole_periods(t: np.ndarray, xy: np.ndarray, rate_hz: float):
+    """The path held at rest until its end falls on a control period, where needed.
+
+    The body replays a path at the control rate and stops at the last whole period,
+    so at low rates (1 Hz) it would drop up to a second of movement and end away
+    from the path's end. When the dropped tail would leave the hand more than 0.02
+    units (1 mm, the movement ``response_path`` itself treats as none) off the
+    end, the last position is repeated up to the next whole period.
+    """
+    h = 1.0 / rate_hz
+    n = int(np.floor(t[-1] / h + 1e-9))
+    at_end = np.array([np.interp(n * h, t, xy[:, i]) for i in range(2)])
+    if np.linalg.norm(at_end - xy[-1]) <= 0.02:
+        return t, xy
+    dt = t[1] - t[0]
+    extra = np.arange(1, int(np.ceil(((n + 1) * h - t[-1]) / dt - 1e-9)) + 1) * dt + t[-1]
+    return np.concatenate([t, extra]), np.concatenate([xy, np.tile(xy[-1], (len(extra), 1))])
 
 
 def make_episodes(spec: ExperimentSpec) -> tuple[list[Episode], list[Episode]]:

@@ -496,6 +496,11 @@ class _Parser:
             if not text.strip():
                 raise self.fail(f"{where}.text", "empty word")
             voice = self.name(value.get("voice", "en"), f"{where}.voice")
+            from gavagai.teacher.speech import voice_problem
+
+            problem = voice_problem(voice)
+            if problem is not None:
+                raise self.fail(f"{where}.voice", problem)
             return Speech(text, voice)
         raise self.fail(
             where, f'expected a word, {{ text = ..., voice = ... }} or "none", got {_show(value)}'
@@ -591,6 +596,14 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
     learner = p.string(data.get("learner", "default"), "learner", LEARNERS)
     voices = p.string(data.get("speech_voices", "one"), "speech_voices", SPEECH_VOICES)
     rate = p.number(data.get("control_rate_hz", 20.0), "control_rate_hz", lo=1.0, hi=1000.0)
+    from gavagai.teacher.workspace import control_rates
+
+    if rate not in control_rates():
+        raise p.fail(
+            "control_rate_hz",
+            f"must divide the body's physics rate {max(control_rates()):g} Hz into whole "
+            f"steps: one of {', '.join(f'{r:g}' for r in control_rates())}; got {rate:g}",
+        )
 
     raw_framings = data["framings"]
     if not isinstance(raw_framings, list) or not raw_framings:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import _ctypes
 import atexit
 import ctypes
+import functools
 import os
 import shutil
 import tempfile
@@ -49,6 +50,8 @@ __all__ = [
     "room_noise",
     "synthesize",
     "utterance",
+    "voice_names",
+    "voice_problem",
 ]
 
 SAMPLE_RATE = 22050
@@ -144,10 +147,58 @@ def _library_paths() -> tuple[str, str]:
     return _private["lib"], _private["data"]
 
 
+@functools.lru_cache(maxsize=1)
+def voice_names() -> frozenset[str]:
+    """The voice names eSpeak NG's data defines, lower case: file names and languages.
+
+    These are the "File" and "Language" columns of ``espeak-ng --voices`` (``en``,
+    ``en-us``, ``fr``, ``piqd``, ...). A voice's descriptive name ("English (Great
+    Britain)", "Klingon") is not among them: eSpeak NG matches those loosely, so
+    ``"klingon"`` would silently pick the ``piqd`` voice, which reads Latin text as
+    noise.
+    """
+    import espeakng_loader
+
+    names = set()
+    for f in (Path(espeakng_loader.get_data_path()) / "lang").rglob("*"):
+        if not f.is_file():
+            continue
+        names.add(f.name.lower())
+        for line in f.read_text("utf-8", errors="replace").splitlines():
+            key, _, rest = line.partition(" ")
+            if key == "language" and rest.split():
+                names.add(rest.split()[0].lower())
+    return frozenset(names)
+
+
+def voice_problem(voice: str) -> str | None:
+    """Why eSpeak NG cannot speak with ``voice`` (``"fr"``, ``"en+m3"``), or None."""
+    if not isinstance(voice, str) or not voice or "\0" in voice:
+        return f"not a voice name: {voice!r}"
+    language, _, variant = voice.partition("+")
+    if language.lower() not in voice_names():
+        return (
+            f"eSpeak NG has no voice {language!r} (voices are language codes or voice "
+            "file names such as en, en-us, fr, de; `espeak-ng --voices` lists them)"
+        )
+    if variant and variant not in VOICE_VARIANTS and not _variant_file(variant):
+        return f"unknown eSpeak NG voice variant {variant!r} (e.g. {', '.join(VOICE_VARIANTS[:3])})"
+    return None
+
+
+def _variant_file(variant: str) -> bool:
+    import espeakng_loader
+
+    return (Path(espeakng_loader.get_data_path()) / "voices" / "!v" / variant).is_file()
+
+
 def _check_voice(voice: str, data: str) -> None:
     """Raise :class:`InputError` for a voice eSpeak NG would silently ignore."""
     if not voice or "\0" in voice:
         raise InputError(None, "voice", f"not a voice name: {voice!r}")
+    problem = voice_problem(voice)
+    if problem is not None:
+        raise InputError(None, "voice", problem)
     _, _, variant = voice.partition("+")
     if variant and not (Path(data) / "voices" / "!v" / variant).is_file():
         raise InputError(

@@ -24,6 +24,7 @@ from gavagai.errors import InputError
 
 __all__ = [
     "check_tasks_reachable",
+    "control_rates",
     "reach_description",
     "reachable",
     "region_points",
@@ -34,15 +35,28 @@ _MODEL = Path(__file__).resolve().parents[2] / "models" / "planar_arm.xml"
 
 
 @lru_cache(maxsize=1)
-def _geometry() -> kinematics.ArmGeometry:
-    """The arm's geometry, read from the body's model as ``Physics.load`` reads it.
-
-    Plain ``mujoco`` rather than the body's dm_control Physics: a spec check should
-    not pay for starting a simulation (about 1 s).
-    """
+def _model():
+    """The body's model (plain ``mujoco``: a spec check should not start dm_control, ~1 s)."""
     import mujoco
 
-    m = mujoco.MjModel.from_xml_path(str(_MODEL))
+    return mujoco.MjModel.from_xml_path(str(_MODEL))
+
+
+@lru_cache(maxsize=1)
+def control_rates() -> tuple[float, ...]:
+    """Control rates (Hz) the body can run: whole divisors of its physics rate.
+
+    ``gavagai.body.env.make_environment`` steps the physics a whole number of times
+    per control period, so 1000 Hz (above the 500 Hz physics) or 30 Hz cannot run.
+    """
+    physics_hz = round(1.0 / _model().opt.timestep)
+    return tuple(float(r) for r in range(1, physics_hz + 1) if physics_hz % r == 0)
+
+
+@lru_cache(maxsize=1)
+def _geometry() -> kinematics.ArmGeometry:
+    """The arm's geometry, read from the body's model as ``Physics.load`` reads it."""
+    m = _model()
     return kinematics.ArmGeometry(
         base=m.body("base").pos[:2].copy(),
         lengths=np.array([m.body("link2").pos[0], m.body("link3").pos[0], m.body("hand").pos[0]]),
