@@ -45,6 +45,7 @@ __all__ = [
     "Task",
     "Triangle",
     "Video",
+    "estimate_run_seconds",
     "load_spec",
     "parse_spec",
     "register_framing",
@@ -623,8 +624,8 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
         for key in ("width", "height"):
             if key in v:
                 size[key] = p.integer(v[key], f"video.{key}", lo=16)
-                if size[key] % 2 or size[key] > 4096:
-                    raise p.fail(f"video.{key}", f"must be even and <= 4096, got {size[key]}")
+                if size[key] % 2:
+                    raise p.fail(f"video.{key}", f"must be even, got {size[key]}")
         fps = p.integer(v.get("fps", 20), "video.fps", lo=1)
         video = Video(**size, fps=fps)
 
@@ -678,7 +679,7 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
 
     check_tasks_reachable(tasks, fields, src)
 
-    return ExperimentSpec(
+    spec = ExperimentSpec(
         name=name,
         tasks=tuple(tasks),
         framings=framings,
@@ -693,6 +694,21 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
         description=description,
         source=src,
     )
+    from gavagai.teacher.resources import check_resources
+
+    check_resources(spec, src)
+    return spec
+
+
+def estimate_run_seconds(spec: ExperimentSpec, video: bool) -> float:
+    """Estimated wall time (s) of ``gavagai run`` on ``spec`` (for a warning on long runs).
+
+    See :func:`gavagai.teacher.resources.estimate_run_seconds` for the measured
+    stage costs it adds up.
+    """
+    from gavagai.teacher import resources
+
+    return resources.estimate_run_seconds(spec, video)
 
 
 def _check_triggers_distinct(p: _Parser, tasks: list[Task]) -> None:

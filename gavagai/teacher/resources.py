@@ -1,0 +1,190 @@
+"""How long and how big a run of a spec is, before it starts: caps and estimates.
+
+A spec the loader accepts must run in bounded memory, so the loader refuses what
+would not (``laps = 1e6`` reached 7.6 GB, a 4096x4096 video 14 GB, ``fps =
+100000`` 9 GB before this check). The estimates use the costs measured on this
+project's 2-core machine (``/tmp/spec_cost.py`` in the issue-8 report; numbers in
+``docs/spec.md``, "Resource bounds"):
+
+- the teacher's path: about 80 kB of memory and 0.015 s of computing per second
+  of movement; the body's replay of it: 345 kB (tracking log and joint angles at
+  500 Hz, kept for the tracking report) and 0.8 s of wall time per second;
+- a video frame: about 2.1 x width x height x 3 bytes while a video is made
+  (``render_frames`` holds every frame, then copies them into one array), and
+  28 ms + 0.33 us per pixel to render.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gavagai.errors import InputError
+
+__all__ = [
+    "MAX_BODY_SECONDS",
+    "MAX_DEMO_SECONDS",
+    "MAX_LAPS",
+    "MAX_VIDEO_BYTES",
+    "MAX_VIDEO_FPS",
+    "MAX_VIDEO_SIDE",
+    "check_resources",
+    "check_video_memory",
+    "demo_seconds",
+    "estimate_run_seconds",
+]
+
+#: Laps of a closed figure: 20 laps of the default circle are a 60 s demonstration.
+MAX_LAPS = 20.0
+#: Longest estimated demonstration (s): 5 minutes of drawing, 100 MB of body logs.
+MAX_DEMO_SECONDS = 300.0
+#: Simulated seconds of movement in a run (every demonstration's replay and both
+#: learners' reproductions): 7200 s keeps the body's logs near 2.5 GB (345 kB/s).
+MAX_BODY_SECONDS = 7200.0
+#: Video frame sides (pixels) and rate: full-HD and 60 frames per second.
+MAX_VIDEO_SIDE = 1920
+MAX_VIDEO_FPS = 60
+#: Memory of one video's frames while it is made (2.1 w h 3 bytes each): 2 GiB.
+MAX_VIDEO_BYTES = 2 * 1024**3
+
+_BODY_BYTES_PER_S = 345e3
+_FRAME_FACTOR = 2.1
+_RAMPS_S = 1.5  # the start and stop ramps, at most 0.75 s each
+_REPLAY_WALL_PER_S = 0.8
+_PATH_WALL_PER_S = 0.015
+# Measured on exp1 (20 demonstrations, 20 tests, seed 0): see docs/spec.md.
+_LEARN_FIXED_S = 6.0
+_LEARN_PER_PAIR_S = 4.1e-4  # similarity of one pair of demonstrations (both learners)
+_REPRO_WALL_PER_S = 1.0
+_FRAME_WALL_S = 0.028
+_PIXEL_WALL_S = 3.3e-7
+
+
+def _length(task) -> tuple[float, float]:
+    """An upper estimate of the path length (units) and the tightest turn radius."""
+    from gavagai.teacher.workspace import _lasa_offsets, _pairs, _resolve
+
+    r = task.response
+    starts, objects = _pairs(task)
+    if r.kind == "reach":
+        return float(
+            np.linalg.norm(_resolve(r.target, starts, objects) - starts, axis=1).max()
+        ), 1.0
+    if r.kind == "push":
+        gap = float(np.linalg.norm(objects - starts, axis=1).max())
+        return gap + 0.45 + 1.08 * r.distance, 0.25
+    if r.kind == "lasa":
+        strokes = _lasa_offsets(r.shape)
+        steps = np.linalg.norm(np.diff(strokes, axis=0), axis=1)
+        arc = (
+            float(steps[steps < 0.2].sum()) / 7
+        )  # mean over the 7 strokes (jumps between them dropped)
+        return arc * r.size, 0.05 * r.size
+    size = r.radius if r.kind == "circle" else r.side
+    perimeter = {"circle": 2 * math.pi, "square": 4.0, "triangle": 3.0}[r.kind] * size
+    anchor = _resolve(r.center if r.kind == "circle" else r.at, starts, objects)
+    gap = float(np.linalg.norm(anchor - starts, axis=1).max()) + 1.08 * size
+    return gap + r.laps * 1.08 * perimeter, size
+
+
+def demo_seconds(task) -> float:
+    """An upper estimate of one demonstration's duration (s).
+
+    Path length over the slowest mean speed the teacher draws (0.8 x ``speed``),
+    slower still where the turns force it (centripetal acceleration <= 6
+    units/s^2), plus the start and stop ramps.
+    """
+    length, turn = _length(task)
+    v = min(0.8 * task.response.speed, math.sqrt(6.0 * turn))
+    if task.response.kind == "reach":
+        v = min(v, math.sqrt(4.0 * max(length, 1e-9) / 5.8))
+    return length / v + _RAMPS_S
+
+
+def _body_seconds(spec) -> tuple[float, float]:
+    longest = max(demo_seconds(t) for t in spec.tasks)
+    demos = sum(spec.demos_per_task * demo_seconds(t) for t in spec.tasks)
+    tests = 2 * sum(spec.tests_per_task * demo_seconds(t) for t in spec.tasks)  # two learners
+    return longest, demos + tests
+
+
+def estimate_run_seconds(spec, video: bool) -> float:
+    """Estimated wall time (s) of ``gavagai run`` on ``spec``, from measured stage costs.
+
+    For a warning at the start of long runs; the constants are this machine's
+    (2 cores, shared), so read it as an order of magnitude.
+    """
+    n = spec.demos_per_task * len(spec.tasks)
+    demos = sum(spec.demos_per_task * demo_seconds(t) for t in spec.tasks)
+    tests = sum(spec.tests_per_task * demo_seconds(t) for t in spec.tasks)
+    total = demos * (_PATH_WALL_PER_S + _REPLAY_WALL_PER_S)
+    total += _LEARN_FIXED_S + _LEARN_PER_PAIR_S * n * n
+    total += 2 * tests * _REPRO_WALL_PER_S
+    if video:
+        per_frame = _FRAME_WALL_S + _PIXEL_WALL_S * spec.video.width * spec.video.height
+        total += tests * spec.video.fps * per_frame
+    return float(total)
+
+
+def check_resources(spec, source) -> None:
+    """Refuse a spec whose run would not fit the documented caps, with the estimate.
+
+    Raises
+    ------
+    InputError
+        Naming the field (``tasks[2].response.laps``, ``video.fps``,
+        ``demos_per_task``, ...) and the estimate that broke the cap.
+    """
+    for i, task in enumerate(spec.tasks):
+        laps = getattr(task.response, "laps", None)
+        if laps is not None and laps > MAX_LAPS:
+            raise InputError(
+                source, f"tasks[{i}].response.laps", f"must be <= {MAX_LAPS:g}, got {laps:g}"
+            )
+        d = demo_seconds(task)
+        if d > MAX_DEMO_SECONDS:
+            raise InputError(
+                source,
+                f"tasks[{i}].response",
+                f"a demonstration would last about {d:.0f} s; at most {MAX_DEMO_SECONDS:g} s "
+                "(a larger speed or a smaller figure shortens it)",
+            )
+    body = _body_seconds(spec)[1]
+    if body > MAX_BODY_SECONDS:
+        raise InputError(
+            source,
+            "demos_per_task" if spec.demos_per_task >= spec.tests_per_task else "tests_per_task",
+            f"the run would simulate about {body:.0f} s of movement "
+            f"({body * _BODY_BYTES_PER_S / 1e9:.1f} GB of body logs); at most "
+            f"{MAX_BODY_SECONDS:g} s: fewer demonstrations or tests per task",
+        )
+    video = spec.video
+    for key in ("width", "height"):
+        if getattr(video, key) > MAX_VIDEO_SIDE:
+            raise InputError(
+                source, f"video.{key}", f"must be <= {MAX_VIDEO_SIDE}, got {getattr(video, key)}"
+            )
+    if video.fps > MAX_VIDEO_FPS:
+        raise InputError(source, "video.fps", f"must be <= {MAX_VIDEO_FPS}, got {video.fps}")
+
+
+def check_video_memory(spec) -> None:
+    """Refuse to make videos whose frames would not fit :data:`MAX_VIDEO_BYTES`.
+
+    Called by ``gavagai run`` when it makes videos (a spec may still run with
+    ``--no-video``): the longest reproduction lasts about the longest
+    demonstration, and every frame of one video is held in memory while it is made.
+    """
+    video, source = spec.video, spec.source
+    longest = _body_seconds(spec)[0]
+    frames = math.ceil(longest * video.fps) + 1
+    need = frames * _FRAME_FACTOR * video.width * video.height * 3
+    if need > MAX_VIDEO_BYTES:
+        raise InputError(
+            source,
+            "video",
+            f"a video of the longest reproduction (about {longest:.0f} s, {frames} frames of "
+            f"{video.width}x{video.height}) would need about {need / 1024**3:.1f} GiB while it "
+            f"is made; at most {MAX_VIDEO_BYTES / 1024**3:g} GiB: a smaller size or frame rate",
+        )
