@@ -6,9 +6,9 @@ would not (``laps = 1e6`` reached 7.6 GB, a 4096x4096 video 14 GB, ``fps =
 project's 2-core machine (``/tmp/spec_cost.py`` in the issue-8 report; numbers in
 ``docs/spec.md``, "Resource bounds"):
 
-- the teacher's path: about 80 kB of memory and 0.015 s of computing per second
-  of movement; the body's replay of it: 345 kB (tracking log and joint angles at
-  500 Hz, kept for the tracking report) and 0.8 s of wall time per second;
+- the teacher's path: about 80 kB of memory per second of movement; the body's
+  replay of it: 345 kB (tracking log and joint angles at 500 Hz, kept for the
+  tracking report);
 - a video frame: about 2.1 x width x height x 3 bytes while a video is made
   (``render_frames`` holds every frame, then copies them into one array), and
   28 ms + 0.33 us per pixel to render.
@@ -51,12 +51,17 @@ MAX_VIDEO_BYTES = 2 * 1024**3
 _BODY_BYTES_PER_S = 345e3
 _FRAME_FACTOR = 2.1
 _RAMPS_S = 1.5  # the start and stop ramps, at most 0.75 s each
-_REPLAY_WALL_PER_S = 0.8
-_PATH_WALL_PER_S = 0.015
-# Measured on exp1 (20 demonstrations, 20 tests, seed 0): see docs/spec.md.
-_LEARN_FIXED_S = 6.0
-_LEARN_PER_PAIR_S = 4.1e-4  # similarity of one pair of demonstrations (both learners)
-_REPRO_WALL_PER_S = 1.0
+# Wall time per estimated second (demo_seconds) and per episode, from the exp1 run
+# with --no-video (seed 0, 20 demonstrations, 20 tests, this 2-core machine shared by
+# other jobs; report.json timing_s): teacher and replay 21.2 s for 291 estimated
+# demonstration seconds; perception and learning 8.6 s; reproduction 45.0 + 27.3 s
+# for 2 x 291 estimated test seconds; figures 77.9 s for 40 episodes. Video frames:
+# 47 ms at 240x240 and 104 ms at 480x480 (render_frames, same machine).
+_REPLAY_WALL_PER_S = 0.073
+_LEARN_FIXED_S = 8.0
+_LEARN_PER_PAIR_S = 8.2e-4  # similarity of one pair of demonstrations, both learners
+_REPRO_WALL_PER_S = 0.124
+_FIGURES_PER_EPISODE_S = 1.95
 _FRAME_WALL_S = 0.028
 _PIXEL_WALL_S = 3.3e-7
 
@@ -118,9 +123,9 @@ def estimate_run_seconds(spec, video: bool) -> float:
     n = spec.demos_per_task * len(spec.tasks)
     demos = sum(spec.demos_per_task * demo_seconds(t) for t in spec.tasks)
     tests = sum(spec.tests_per_task * demo_seconds(t) for t in spec.tasks)
-    total = demos * (_PATH_WALL_PER_S + _REPLAY_WALL_PER_S)
-    total += _LEARN_FIXED_S + _LEARN_PER_PAIR_S * n * n
+    total = demos * _REPLAY_WALL_PER_S + _LEARN_FIXED_S + _LEARN_PER_PAIR_S * n * n
     total += 2 * tests * _REPRO_WALL_PER_S
+    total += (n + spec.tests_per_task * len(spec.tasks)) * _FIGURES_PER_EPISODE_S
     if video:
         per_frame = _FRAME_WALL_S + _PIXEL_WALL_S * spec.video.width * spec.video.height
         total += tests * spec.video.fps * per_frame
