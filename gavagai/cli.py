@@ -1,4 +1,4 @@
-"""Command line: ``gavagai replay`` and ``gavagai run``.
+"""Command line: ``gavagai replay``, ``gavagai run`` and ``gavagai generate``.
 
 User errors (bad files, bad specs, existing outputs) print one line naming the
 file and field, exit with status 2, and leave no output behind.
@@ -54,7 +54,38 @@ def _parser() -> argparse.ArgumentParser:
     from gavagai import experiment_cli
 
     experiment_cli.add_run_parser(sub)
+
+    g = sub.add_parser(
+        "generate",
+        help="print a random experiment spec (TOML) drawn from a seed",
+        description="Draw a random experiment over the whole spec language (docs/spec.md, "
+        '"Random experiments") and print it as TOML. Seeds 0-99 are for development, '
+        "1000-1099 for reported results.",
+    )
+    g.add_argument("--seed", type=int, required=True, help="the same seed gives the same spec")
+    g.add_argument("--tasks", default="3-10", help="number of tasks, N or MIN-MAX (default 3-10)")
+    g.set_defaults(handler=cmd_generate)
     return p
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from gavagai.teacher.generate import random_spec_toml
+
+    try:
+        lo, _, hi = args.tasks.partition("-")
+        tasks = (int(lo), int(hi or lo))
+        if args.seed < 0:
+            raise ValueError
+        text = random_spec_toml(args.seed, tasks=tasks)
+    except ValueError:
+        raise InputError(
+            None,
+            "--tasks/--seed",
+            f"expected a seed >= 0 and N or MIN-MAX within 1-10, got "
+            f"--seed {args.seed} --tasks {args.tasks!r}",
+        ) from None
+    sys.stdout.write(text)
+    return 0
 
 
 def check_outputs(paths: list[Path | None], force: bool) -> None:

@@ -136,11 +136,35 @@ class Ring:
 
 
 def _regions_overlap(a, b, n: int = 4000) -> bool:
-    """Whether two regions share area, by a deterministic dense sample of one of them."""
+    """Whether two regions share area, by a deterministic dense sample of each of them."""
     rng = np.random.default_rng(0)
-    return any(b.contains(a.sample(rng)) for _ in range(n)) or any(
-        a.contains(b.sample(rng)) for _ in range(n)
+    return bool(_contains_many(b, _sample_many(a, rng, n)).any()) or bool(
+        _contains_many(a, _sample_many(b, rng, n)).any()
     )
+
+
+def _sample_many(region, rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` points drawn uniformly (by area) in a Box or Ring, as an (n, 2) array."""
+    if isinstance(region, Box):
+        return np.column_stack([rng.uniform(*region.x, n), rng.uniform(*region.y, n)])
+    r = np.sqrt(rng.uniform(region.radius[0] ** 2, region.radius[1] ** 2, n))
+    a = np.deg2rad(rng.uniform(*region.angle, n))
+    return np.asarray(region.center) + r[:, None] * np.column_stack([np.cos(a), np.sin(a)])
+
+
+def _contains_many(region, p: np.ndarray) -> np.ndarray:
+    """:meth:`contains` over an (n, 2) array of points."""
+    if isinstance(region, Box):
+        x, y = p[:, 0], p[:, 1]
+        return (region.x[0] <= x) & (x <= region.x[1]) & (region.y[0] <= y) & (y <= region.y[1])
+    d = p - np.asarray(region.center)
+    r = np.hypot(d[:, 0], d[:, 1])
+    a = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+    lo, hi = region.angle
+    in_angle = np.zeros(len(p), bool)
+    for k in (-1, 0, 1):
+        in_angle |= (lo <= a + k * 360.0) & (a + k * 360.0 <= hi)
+    return (region.radius[0] <= r) & (r <= region.radius[1]) & in_angle
 
 
 @dataclass(frozen=True)
