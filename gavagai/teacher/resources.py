@@ -3,13 +3,13 @@
 A spec the loader accepts must run in bounded memory, so the loader refuses what
 would not (``laps = 1e6`` reached 7.6 GB, a 4096x4096 video 14 GB, ``fps =
 100000`` 9 GB before this check). The estimates use the costs measured on this
-project's 2-core machine (``/tmp/spec_cost.py`` in the issue-8 report; numbers in
+project's 2-core machine (``benchmarks/bench_spec_costs.py``; numbers in
 ``docs/spec.md``, "Resource bounds"):
 
 - the teacher's path: about 80 kB of memory per second of movement; the body's
   replay of it: 345 kB (tracking log and joint angles at 500 Hz, kept for the
   tracking report);
-- a video frame: about 2.1 x width x height x 3 bytes while a video is made
+- a video frame: about 2.1-2.3 x width x height x 3 bytes while a video is made
   (``render_frames`` holds every frame, then copies them into one array), and
   28 ms + 0.33 us per pixel to render.
 """
@@ -45,11 +45,11 @@ MAX_BODY_SECONDS = 7200.0
 #: Video frame sides (pixels) and rate: full-HD and 60 frames per second.
 MAX_VIDEO_SIDE = 1920
 MAX_VIDEO_FPS = 60
-#: Memory of one video's frames while it is made (2.1 w h 3 bytes each): 2 GiB.
+#: Memory of one video's frames while it is made (2.3 w h 3 bytes each): 2 GiB.
 MAX_VIDEO_BYTES = 2 * 1024**3
 
 _BODY_BYTES_PER_S = 345e3
-_FRAME_FACTOR = 2.1
+_FRAME_FACTOR = 2.3
 _RAMPS_S = 1.5  # the start and stop ramps, at most 0.75 s each
 # Wall time per estimated second (demo_seconds) and per episode, from the exp1 run
 # with --no-video (seed 0, 20 demonstrations, 20 tests, this 2-core machine shared by
