@@ -144,3 +144,12 @@ def test_the_teachers_paths_stay_in_reach():
         for ep in demos:
             assert workspace.reachable(ep.path_xy).all(), (seed, ep.task)
             assert np.isfinite(ep.path_xy).all()
+
+
+def test_generate_command_refuses_bad_ranges(capsys):
+    from gavagai.cli import main
+
+    assert main(["generate", "--seed", "0", "--tasks", "9-3"]) == 2
+    assert "--tasks" in capsys.readouterr().err
+    assert main(["generate", "--seed", "4", "--tasks", "3"]) == 0
+    assert capsys.readouterr().out == random_spec_toml(4, tasks=3)
