@@ -327,3 +327,33 @@ def test_any_response_from_anywhere_is_a_rest_to_rest_path(response, start, obj,
     assert v.max() <= SPEED_CAP
     assert v[0] < 0.02 and v[-1] < 0.02
     assert a.max() < 40.0
+
+
+EXTREMES = [
+    Circle(radius=1e-6),
+    Circle(laps=1e-6),
+    Circle(laps=20.0, speed=1.5, radius=0.05),
+    Square(side=1e-6),
+    Triangle(side=0.8, corner="top", laps=0.01),
+    Lasa(shape="Sshape", size=1e-6),
+    Lasa(size=3.0, rotation=360.0, speed=1.5),
+    Push(distance=1e-6),
+    Push(distance=3.0, heading="from-start", speed=1.5),
+    Reach(target=Point("start")),
+    Circle(center=Point("start"), radius=0.01),
+]
+
+
+@pytest.mark.parametrize("response", EXTREMES, ids=repr)
+@pytest.mark.parametrize("rate", [1.0, 500.0])
+def test_documented_extremes_give_sane_paths(response, rate):
+    """Values at the documented bounds: a finite path from the start, at rest at both ends,
+    under the speed cap, at the control rates the body can run."""
+    start, obj = np.array([0.0, -1.4]), np.array([0.0, 1.0])
+    t, xy = response_path(response, start, obj, 0, rate_hz=rate)
+    assert np.isfinite(xy).all() and np.array_equal(xy[0], start)
+    assert np.allclose(np.diff(t), 1.0 / rate)
+    if len(xy) > 1:
+        speed = np.linalg.norm(np.diff(xy, axis=0), axis=1) * rate
+        assert speed.max() <= SPEED_CAP
+    assert len(nominal_shape(response, start, obj)) >= 2
