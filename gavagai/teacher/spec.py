@@ -44,6 +44,7 @@ __all__ = [
     "Task",
     "Triangle",
     "Video",
+    "estimate_run_seconds",
     "load_spec",
     "parse_spec",
     "register_framing",
@@ -130,11 +131,35 @@ class Ring:
 
 
 def _regions_overlap(a, b, n: int = 4000) -> bool:
-    """Whether two regions share area, by a deterministic dense sample of one of them."""
+    """Whether two regions share area, by a deterministic dense sample of each of them."""
     rng = np.random.default_rng(0)
-    return any(b.contains(a.sample(rng)) for _ in range(n)) or any(
-        a.contains(b.sample(rng)) for _ in range(n)
+    return bool(_contains_many(b, _sample_many(a, rng, n)).any()) or bool(
+        _contains_many(a, _sample_many(b, rng, n)).any()
     )
+
+
+def _sample_many(region, rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` points drawn uniformly (by area) in a Box or Ring, as an (n, 2) array."""
+    if isinstance(region, Box):
+        return np.column_stack([rng.uniform(*region.x, n), rng.uniform(*region.y, n)])
+    r = np.sqrt(rng.uniform(region.radius[0] ** 2, region.radius[1] ** 2, n))
+    a = np.deg2rad(rng.uniform(*region.angle, n))
+    return np.asarray(region.center) + r[:, None] * np.column_stack([np.cos(a), np.sin(a)])
+
+
+def _contains_many(region, p: np.ndarray) -> np.ndarray:
+    """:meth:`contains` over an (n, 2) array of points."""
+    if isinstance(region, Box):
+        x, y = p[:, 0], p[:, 1]
+        return (region.x[0] <= x) & (x <= region.x[1]) & (region.y[0] <= y) & (y <= region.y[1])
+    d = p - np.asarray(region.center)
+    r = np.hypot(d[:, 0], d[:, 1])
+    a = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+    lo, hi = region.angle
+    in_angle = np.zeros(len(p), bool)
+    for k in (-1, 0, 1):
+        in_angle |= (lo <= a + k * 360.0) & (a + k * 360.0 <= hi)
+    return (region.radius[0] <= r) & (r <= region.radius[1]) & in_angle
 
 
 @dataclass(frozen=True)
@@ -504,6 +529,11 @@ class _Parser:
             if not text.strip():
                 raise self.fail(f"{where}.text", "empty word")
             voice = self.name(value.get("voice", "en"), f"{where}.voice")
+            from gavagai.teacher.speech import voice_problem
+
+            problem = voice_problem(voice)
+            if problem is not None:
+                raise self.fail(f"{where}.voice", problem)
             return Speech(text, voice)
         raise self.fail(
             where, f'expected a word, {{ text = ..., voice = ... }} or "none", got {_show(value)}'
@@ -601,6 +631,14 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
     learner = p.string(data.get("learner", "default"), "learner", tuple(LEARNERS))
     voices = p.string(data.get("speech_voices", "one"), "speech_voices", SPEECH_VOICES)
     rate = p.number(data.get("control_rate_hz", 20.0), "control_rate_hz", lo=1.0, hi=1000.0)
+    from gavagai.teacher.workspace import control_rates
+
+    if rate not in control_rates():
+        raise p.fail(
+            "control_rate_hz",
+            f"must divide the body's physics rate {max(control_rates()):g} Hz into whole "
+            f"steps: one of {', '.join(f'{r:g}' for r in control_rates())}; got {rate:g}",
+        )
 
     raw_framings = data["framings"]
     if not isinstance(raw_framings, list) or not raw_framings:
@@ -620,8 +658,8 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
         for key in ("width", "height"):
             if key in v:
                 size[key] = p.integer(v[key], f"video.{key}", lo=16)
-                if size[key] % 2 or size[key] > 4096:
-                    raise p.fail(f"video.{key}", f"must be even and <= 4096, got {size[key]}")
+                if size[key] % 2:
+                    raise p.fail(f"video.{key}", f"must be even, got {size[key]}")
         fps = p.integer(v.get("fps", 20), "video.fps", lo=1)
         video = Video(**size, fps=fps)
 
@@ -637,9 +675,12 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
         )
 
     raw_tasks = data["tasks"]
-    if not isinstance(raw_tasks, list) or not raw_tasks:
-        raise p.fail("tasks", "expected at least one [[tasks]] table")
+    if not isinstance(raw_tasks, list):
+        raise p.fail("tasks", f"expected [[tasks]] tables, got {_show(raw_tasks)}")
+    if not raw_tasks:
+        raise p.fail("tasks", "empty: expected at least one [[tasks]] table")
     tasks: list[Task] = []
+    fields: list[tuple[str, str, str]] = []
     for i, raw in enumerate(raw_tasks):
         w = f"tasks[{i}]"
         t = p.table(raw, w)
@@ -661,9 +702,18 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
                 start=p.box(t["start"], f"{w}.start") if "start" in t else defaults.start,
             )
         )
+        fields.append(
+            tuple(
+                f"{w}.{k}" if k in t or k == "response" else f"defaults.{k}"
+                for k in ("response", "object", "start")
+            )
+        )
     _check_triggers_distinct(p, tasks)
+    from gavagai.teacher.workspace import check_tasks_reachable
 
-    return ExperimentSpec(
+    check_tasks_reachable(tasks, fields, src)
+
+    spec = ExperimentSpec(
         name=name,
         tasks=tuple(tasks),
         framings=framings,
@@ -678,6 +728,21 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
         description=description,
         source=src,
     )
+    from gavagai.teacher.resources import check_resources
+
+    check_resources(spec, src)
+    return spec
+
+
+def estimate_run_seconds(spec: ExperimentSpec, video: bool) -> float:
+    """Estimated wall time (s) of ``gavagai run`` on ``spec`` (for a warning on long runs).
+
+    See :func:`gavagai.teacher.resources.estimate_run_seconds` for the measured
+    stage costs it adds up.
+    """
+    from gavagai.teacher import resources
+
+    return resources.estimate_run_seconds(spec, video)
 
 
 def _check_triggers_distinct(p: _Parser, tasks: list[Task]) -> None:
