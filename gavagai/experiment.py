@@ -229,6 +229,7 @@ def run_experiment(
     video: bool = True,
     show_progress: bool = True,
     dataset=None,
+    learner_params: dict[str, dict] | None = None,
 ) -> dict:
     """Everything for one spec: collect, learn, reproduce, write (report, figures, videos).
 
@@ -239,6 +240,7 @@ def run_experiment(
     interrupted run leaves no half-written report. With ``dataset`` (a folder in the
     format of :mod:`gavagai.teacher.dataset`), demonstrations and tests are read from
     it instead of made by the teacher; those not yet replayed are replayed.
+    ``learner_params`` maps a learner's name to parameters for its factory.
     """
     from pathlib import Path
 
@@ -256,7 +258,8 @@ def run_experiment(
         bar.total = len(data.demos) + len(data.tests) * (len(names) + bool(video))
         bar.refresh()
         timing["teacher_and_replay"] = time.perf_counter() - t0
-        results, reps = _learn_and_reproduce(spec, data, names, timing, bar)
+        params = {n: (learner_params or {}).get(n, {}) for n in names}
+        results, reps = _learn_and_reproduce(spec, data, params, timing, bar)
         report = _write(work, spec, data, results, reps, timing, video, bar)
         timing["total"] = time.perf_counter() - t0
         report["timing_s"] = {k: round(v, 3) for k, v in timing.items()}
@@ -265,12 +268,15 @@ def run_experiment(
     return report
 
 
-def _learn_and_reproduce(spec, data: Collected, names, timing: dict, bar):
+def _learn_and_reproduce(spec, data: Collected, params: dict[str, dict], timing: dict, bar):
 
     t1 = time.perf_counter()
     waves = speech_episode(spec)
     gest_episode = gesture_prototype_episode(spec)
-    results = {n: learn(spec, data.demos, data.tests, n, waves, gest_episode) for n in names}
+    results = {
+        n: learn(spec, data.demos, data.tests, n, waves, gest_episode, **kw)
+        for n, kw in params.items()
+    }
     timing["perception_and_learning"] = time.perf_counter() - t1
     for n, r in results.items():
         for k, s in r.timing_s.items():

@@ -189,11 +189,11 @@ def make_work_folder(out: Path) -> Path:
     return work
 
 
-def commit_work_folder(work: Path, out: Path, command: str) -> None:
+def commit_work_folder(work: Path, out: Path, command: str, **extra: str) -> None:
     """Mark ``work`` as gavagai's and swap it in for ``out`` (checked beforehand)."""
     work, out = Path(work), Path(out)
     (work / _WORK_INFO).unlink()
-    write_marker(work, command)
+    write_marker(work, command, **extra)
     if out.exists():
         old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f"{WORK_PREFIX}{out.name}.old."))
         (old / _WORK_INFO).write_text(json.dumps({"pid": os.getpid()}))

@@ -152,15 +152,6 @@ def test_work_folder_is_removed_on_failure_and_swapped_in_on_success(tmp_path):
     assert list(tmp_path.iterdir()) == [out]
 
 
-# --------------------------------------------------------------------------- sweeps
-@pytest.mark.parametrize("seeds", ["5-3", "a-b", "1,1", "", "0-999999999"])
-def test_bad_seed_ranges_are_refused_before_any_run(spec, tmp_path, capsys, seeds):
-    out = tmp_path / "sw"
-    assert main(["sweep", str(spec), "--seeds", seeds, "--out", str(out)]) == 2
-    _refused(capsys, "--seeds")
-    assert not out.exists()
-
-
 # --------------------------------------------------------------------------- interrupts
 def _start(spec: Path, out: Path) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "gavagai.cli", "run", str(spec), "--out", str(out)]
@@ -219,24 +210,3 @@ def test_sigkill_debris_is_cleaned_by_the_next_run(spec, tmp_path):
     report = json.loads((out / "report.json").read_text())
     assert np.isfinite(report["learners"]["default"]["grouping"]["ari"])
     assert _run(spec, "--out", out, "--force") == 0  # ours: replaced
-
-
-@pytest.mark.slow
-def test_killed_sweep_resumes_without_redoing_finished_seeds(spec, tmp_path):
-    out = tmp_path / "sw"
-    cmd = [sys.executable, "-m", "gavagai.cli", "sweep", str(spec), "--seeds", "0-1"]
-    proc = subprocess.Popen([*cmd, "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, text=True)
-    end = time.monotonic() + 300
-    while not (out / "seed_0" / "report.json").exists() and time.monotonic() < end:
-        time.sleep(0.1)
-    proc.kill()
-    proc.communicate(timeout=60)
-    first = (out / "seed_0" / "report.json").read_bytes()
-    assert not (out / "sweep.md").exists()
-    assert main(["sweep", str(spec), "--seeds", "0-1", "--out", str(out)]) == 0
-    assert (out / "seed_0" / "report.json").read_bytes() == first  # read back, not rerun
-    rows = json.loads((out / "sweep.json").read_text())
-    assert [r["seed"] for r in rows] == [0, 1]
-    assert not [p for p in out.iterdir() if p.name.startswith(io.WORK_PREFIX)]
-    spec.write_text(GOOD.replace("seed = 3", "seed = 4"))  # another spec: not resumed
-    assert main(["sweep", str(spec), "--seeds", "0", "--out", str(out)]) == 2

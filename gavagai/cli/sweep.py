@@ -1,23 +1,24 @@
-"""``gavagai sweep SPEC --seeds 0-9``: both learners over many seeds, resumable.
+"""``gavagai sweep SPEC... --seeds 0-99 [--set KEY=V1,V2] [--workers N] [--address A]``.
 
-Each seed's run is written atomically into ``seed_<n>/`` as soon as it ends, so a
-sweep that is interrupted loses at most the run in progress: the same command
-again (or with ``--resume``, the same) skips the seeds already done.
+Every (spec, setting, seed) is one whole run, on Ray (a local cluster by default,
+or one joined with ``--address``) or in this process with ``--workers 1``.
+Each finished run's ``report.json`` is written at once into
+``<out>/<spec>/<setting>/seed_<n>/``; the same command again resumes (``--resume``
+says so explicitly), ``--force`` starts over. See docs/sweeps.md.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import hashlib
-import json
+import os
+import sys
 from pathlib import Path
 
 from gavagai.cli import command
 from gavagai.errors import InputError
 
-#: The most seeds one sweep may name (a typo like 0-1000000 is refused, not started).
-MAX_SEEDS = 100_000
+#: The most runs one sweep may name (a typo like 0-1000000 is refused, not started).
+MAX_RUNS = 100_000
 
 
 def register(sub) -> None:
@@ -25,19 +26,25 @@ def register(sub) -> None:
         sub,
         "sweep",
         cmd_sweep,
-        help="run a spec over several seeds and tabulate both learners",
-        description="Run SPEC for each seed (no videos) and write sweep.md / sweep.json: "
-        "grouping ARI, tasks recovered, framing, selection and reproduction success for the "
-        "default and the paper learner on the same demonstrations. Rerunning the same "
-        "command resumes an interrupted sweep.",
+        help="run specs over many seeds and settings (Ray), with statistics and plots",
+        description=__doc__.split("\n\n")[1],
     )
-    w.add_argument("spec", type=Path)
-    w.add_argument("--seeds", default="0-9", help="e.g. 0-9 or 0,3,5 or 0-4,10 (default 0-9)")
-    w.add_argument("--out", type=Path, help="output folder (default renders/<name>_sweep/)")
-    w.add_argument("--resume", action="store_true", help="resume (the default when possible)")
+    w.add_argument("spec", type=Path, nargs="+")
+    w.add_argument("--seeds", default="0-9", help="e.g. 0-99, 0,3,5 or 0-4,10 (default 0-9)")
     w.add_argument(
-        "--force", action="store_true", help="start over, replacing a sweep gavagai wrote"
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2",
+        help="learner.PARAM, learner.NAME.PARAM or spec.KEY and its values (repeatable; "
+        "the grid is their product)",
     )
+    w.add_argument("--workers", type=int, help="runs at once (default: every core; 1: no Ray)")
+    w.add_argument("--address", help="join this Ray cluster (host:port, or 'auto')")
+    w.add_argument("--out", type=Path, help="output folder (default renders/<first spec>_sweep/)")
+    w.add_argument("--resume", action="store_true", help="resume (also the default)")
+    w.add_argument("--force", action="store_true", help="start over (a sweep gavagai wrote)")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -50,80 +57,42 @@ def parse_seeds(text: str) -> list[int]:
         lo, hi = int(a), int(b) if sep else int(a)
         if hi < lo:
             raise InputError(None, "--seeds", f"range {part.strip()!r} runs backwards")
-        if hi - lo + 1 + len(out) > MAX_SEEDS:
-            raise InputError(None, "--seeds", f"more than {MAX_SEEDS} seeds")
+        if hi - lo + 1 + len(out) > MAX_RUNS:
+            raise InputError(None, "--seeds", f"more than {MAX_RUNS} seeds")
         out.extend(range(lo, hi + 1))
     if len(set(out)) != len(out):
         raise InputError(None, "--seeds", f"names a seed twice: {text!r}")
     return out
 
 
-def _identity(spec_path: Path) -> str:
-    return hashlib.sha256(Path(spec_path).read_bytes()).hexdigest()
-
-
-def _prepare(out: Path, spec_path: Path, force: bool) -> None:
-    """Resume a sweep of the same spec; refuse anything else unless forced (and ours)."""
-    from gavagai.io import check_output_folder, read_marker, remove_stale_work, write_marker
-
-    marker = read_marker(out) if out.is_dir() else None
-    ident = _identity(spec_path)
-    if marker and marker.get("command") == "sweep" and marker.get("spec") == ident and not force:
-        remove_stale_work(out)  # the run a killed sweep was in the middle of
-        check_output_folder(out, force=True, uses=[spec_path])  # ours, nothing foreign
-        return
-    check_output_folder(out, force=force, uses=[spec_path])
-    if out.exists():
-        _remove_ours(out)
-    out.mkdir(parents=True)
-    write_marker(out, "sweep", spec=ident)
-
-
-def _remove_ours(out: Path) -> None:
-    import shutil
-
-    from gavagai.io import make_work_folder
-
-    trash = make_work_folder(out)
-    out.rename(trash / "replaced")
-    shutil.rmtree(trash, ignore_errors=True)
-
-
-def _done(folder: Path) -> dict | None:
-    from gavagai.io import read_marker
-
-    if read_marker(folder) is None:
-        return None
-    try:
-        return json.loads((folder / "report.json").read_text())
-    except (OSError, ValueError):
-        return None
-
-
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from gavagai import sweep
     from gavagai.cli.run import RENDERS
-    from gavagai.evaluation.report import sweep_markdown, sweep_row
-    from gavagai.experiment import run_experiment
-    from gavagai.io import write_marker, write_text_atomic
-    from gavagai.teacher.spec import load_spec
+    from gavagai.sweep_store import SweepFolder
 
-    spec = load_spec(args.spec)
     seeds = parse_seeds(args.seeds)
-    out = args.out or RENDERS / f"{spec.name}_sweep"
-    _prepare(out, args.spec, args.force)
-    rows = []
-    for seed in seeds:
-        folder = out / f"seed_{seed}"
-        report = _done(folder)
-        if report is None:
-            report = run_experiment(
-                dataclasses.replace(spec, seed=seed), folder, video=False, show_progress=False
-            )
-        rows.append(sweep_row(report))
-        print(json.dumps(rows[-1]), flush=True)
-        write_marker(out, "sweep", spec=_identity(args.spec))
-    write_text_atomic(out / "sweep.json", json.dumps(rows, indent=1))
-    write_text_atomic(out / "sweep.md", sweep_markdown(spec.name, rows))
-    write_marker(out, "sweep", spec=_identity(args.spec))
-    print(f"wrote {out}/sweep.md")
-    return 0
+    if args.workers is not None and args.workers < 1:
+        raise InputError(None, "--workers", f"expected an integer >= 1, got {args.workers}")
+    jobs = sweep.expand(args.spec, seeds, args.set)
+    if len(jobs) > MAX_RUNS:
+        raise InputError(None, "--set", f"{len(jobs)} runs: more than {MAX_RUNS}")
+    out = args.out or RENDERS / f"{jobs[0].spec_name}_sweep"
+    folder = SweepFolder.open(out, jobs, uses=args.spec, force=args.force)
+    todo = [j for j in jobs if not folder.done(j)]
+    workers = args.workers or (os.cpu_count() or 1)
+    if todo and (workers > 1 or args.address):
+        sweep.connect_ray(args.address, None if args.address else workers)
+    outcomes = (
+        sweep.run_serial(todo)
+        if workers == 1 and not args.address
+        else (sweep.run_ray(todo, workers))
+    )
+    folder.collect(
+        outcomes, total=len(jobs), n_done=len(jobs) - len(todo), workers=workers, quiet=args.quiet
+    )
+    failures = folder.finish(jobs)
+    print(f"wrote {out}/sweep.md ({len(jobs) - len(failures)} of {len(jobs)} runs)")
+    for f in failures:
+        print(f"failed: {f['key']}: {f['error'].strip().splitlines()[-1]}", file=sys.stderr)
+    sys.stdout.flush()
+    return 1 if failures else 0

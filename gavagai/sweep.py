@@ -1,0 +1,242 @@
+"""Sweeps: many seeded runs (spec x seed x setting), serially or on Ray, resumable.
+
+A sweep is a grid of *jobs*. Each job is one whole run (``gavagai run`` without
+video), coarse as Ray's docs advise: its worker parses the spec from its text,
+so a worker on another machine needs the package but not the files. The driver
+writes each finished run's ``report.json`` atomically into its own folder, then
+appends a line to ``sweep.jsonl``; a job is done when its folder holds a marked
+report, so a sweep killed at any moment loses at most the runs in flight, and
+the same command again skips what is done. Every job is seeded by its own seed
+alone: results do not depend on the number of workers or on the order jobs end.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import itertools
+import json
+import re
+import tomllib
+import traceback
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gavagai.errors import InputError
+
+#: ``--set`` keys: ``learner.PARAM`` (the spec's learner), ``learner.NAME.PARAM``
+#: (a named learner), or ``spec.KEY[.SUB]`` (any spec key, checked by the loader).
+SET_KEY = re.compile(r"(learner|spec)(\.[A-Za-z_][A-Za-z0-9_]*)+")
+#: Learner parameters a sweep may not set (they are the run's, not the learner's).
+_FIXED_PARAMS = {"self", "framings", "variant", "random_state", "grouping"}
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of a sweep: a spec (as text), a seed and a setting."""
+
+    spec_path: str
+    spec_text: str
+    spec_name: str
+    seed: int
+    setting: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def key(self) -> str:
+        """The run's folder below the sweep folder: ``<spec>/<setting>/seed_<n>``."""
+        return f"{self.spec_name}/{setting_id(self.setting)}/seed_{self.seed}"
+
+
+@dataclass
+class Outcome:
+    job: Job
+    report: dict | None = None
+    error: str | None = None
+    timing: dict = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------- the grid
+def parse_setting(text: str) -> tuple[str, list]:
+    """``learner.max_gap=0.3,0.5`` -> ("learner.max_gap", [0.3, 0.5]); values as TOML."""
+    key, sep, values = text.partition("=")
+    key = key.strip()
+    if not sep or not SET_KEY.fullmatch(key) or not values.strip():
+        raise InputError(
+            None, "--set", f"expected KEY=V1,V2 with KEY learner.X or spec.X: {text!r}"
+        )
+    return key, [_toml_value(v.strip()) for v in values.split(",")]
+
+
+def _toml_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare word: a string
+
+
+def setting_id(setting) -> str:
+    """A plain folder name for a setting (``base`` for none), unique by a short hash."""
+    if not setting:
+        return "base"
+    text = "+".join(f"{k}-{v}" for k, v in setting)
+    plain = re.sub(r"[^A-Za-z0-9_.+-]", "_", text)[:80]
+    digest = hashlib.sha256(json.dumps(setting).encode()).hexdigest()[:6]
+    return f"{plain}+{digest}"
+
+
+def expand(spec_paths: list[Path], seeds: list[int], sets: list[str]) -> list[Job]:
+    """Every (spec, setting, seed), each setting checked before any run starts."""
+    axes = [parse_setting(s) for s in sets]
+    keys = [k for k, _ in axes]
+    if len(set(keys)) != len(keys):
+        raise InputError(None, "--set", "a key is set twice")
+    grid = [
+        tuple(zip(keys, vals, strict=True)) for vals in itertools.product(*(v for _, v in axes))
+    ]
+    jobs = []
+    for path in spec_paths:
+        text = _read_spec(path)
+        for setting in grid:
+            spec = job_spec(text, str(path), 0, setting)  # refuses bad spec keys and values
+            for name, params in learner_params(spec, setting).items():
+                check_learner_params(name, params)
+            jobs += [Job(str(path), text, spec.name, s, setting) for s in seeds]
+    return jobs
+
+
+def _read_spec(path: Path) -> str:
+    try:
+        return Path(path).read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise InputError(path, None, "no such spec file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(path, None, f"cannot read ({exc})") from None
+
+
+def job_spec(text: str, source: str, seed: int, setting):
+    """The spec of a job: its text with the ``spec.*`` settings, then the seed."""
+    import dataclasses
+
+    from gavagai.teacher.spec import parse_spec
+
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(source, None, f"not valid TOML ({exc})") from None
+    for key, value in setting:
+        if key.startswith("spec."):
+            *parents, leaf = key.split(".")[1:]
+            node = data
+            for p in parents:
+                node = node.setdefault(p, {})
+                if not isinstance(node, dict):
+                    raise InputError(None, "--set", f"{key}: {p} is not a table in the spec")
+            node[leaf] = value
+    return dataclasses.replace(parse_spec(data, source), seed=seed)
+
+
+def learner_params(spec, setting) -> dict[str, dict]:
+    """``learner.*`` settings per learner name (``learner.X`` is the spec's learner)."""
+    out: dict[str, dict] = {}
+    for key, value in setting:
+        parts = key.split(".")
+        if parts[0] != "learner":
+            continue
+        name, param = (spec.learner, parts[1]) if len(parts) == 2 else (parts[1], parts[2])
+        if len(parts) > 3:
+            raise InputError(None, "--set", f"{key}: expected learner.PARAM or learner.NAME.PARAM")
+        out.setdefault(name, {})[param] = value
+    return out
+
+
+def check_learner_params(name: str, params: dict) -> None:
+    from gavagai.learning.learner import Learner
+    from gavagai.learning.presets import LEARNERS
+
+    if name not in LEARNERS:
+        raise InputError(None, "--set", f"learner.{name}: no such learner ({sorted(LEARNERS)})")
+    known = set(inspect.signature(Learner.__init__).parameters) - _FIXED_PARAMS
+    for p in params:
+        if p not in known:
+            raise InputError(
+                None, "--set", f"learner.{p}: not a learner parameter ({sorted(known)})"
+            )
+
+
+# --------------------------------------------------------------------------- one job
+def execute(job: Job) -> Outcome:
+    """Run one job in a temporary folder and return its report (never raises)."""
+    import tempfile
+    import time
+
+    from gavagai.experiment import run_experiment
+
+    t0 = time.perf_counter()
+    try:
+        spec = job_spec(job.spec_text, job.spec_path, job.seed, job.setting)
+        params = learner_params(spec, job.setting)
+        with tempfile.TemporaryDirectory(prefix="gavagai-sweep-") as tmp:
+            report = run_experiment(
+                spec, Path(tmp) / "run", video=False, show_progress=False, learner_params=params
+            )
+        return Outcome(job, report=report, timing={"run_s": time.perf_counter() - t0})
+    except Exception:  # a failed run is recorded, and the sweep goes on
+        return Outcome(
+            job, error=traceback.format_exc(), timing={"run_s": time.perf_counter() - t0}
+        )
+
+
+# --------------------------------------------------------------------------- executors
+def run_serial(jobs: list[Job]) -> Iterator[Outcome]:
+    """One process, one job after another (the reference the tests compare Ray with)."""
+    for job in jobs:
+        yield execute(job)
+
+
+def connect_ray(address: str | None, workers: int | None) -> None:
+    """Start a local Ray (no address) or join a cluster; refuse an unreachable one (exit 2)."""
+    import ray
+
+    if address is not None:
+        _probe(address)
+    kwargs = dict(include_dashboard=False, logging_level="ERROR", log_to_driver=False)
+    try:
+        if address is None:
+            ray.init(num_cpus=workers, **kwargs)
+        else:
+            ray.init(address=address, **kwargs)
+    except Exception as exc:  # ConnectionError, auth, client mode missing...
+        raise InputError(None, "--address", f"cannot join Ray at {address!r}: {exc}") from None
+
+
+def _probe(address: str) -> None:
+    """Refuse at once a head that does not answer (Ray itself retries for minutes)."""
+    import socket
+    import tempfile
+
+    if address == "auto":
+        if not Path(tempfile.gettempdir(), "ray", "ray_current_cluster").is_file():
+            raise InputError(None, "--address", "'auto': no Ray cluster runs on this machine")
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        raise InputError(None, "--address", f"expected HOST:PORT or auto, got {address!r}")
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as exc:
+        raise InputError(None, "--address", f"no Ray head answers at {address} ({exc})") from None
+
+
+def run_ray(jobs: list[Job], workers: int) -> Iterator[Outcome]:
+    """At most ``workers`` jobs in flight on Ray; outcomes in the order they finish."""
+    import ray
+
+    remote = ray.remote(num_cpus=1, max_retries=0)(execute)
+    pending = iter(jobs)
+    inflight = [remote.remote(j) for j in itertools.islice(pending, workers)]
+    while inflight:
+        ready, inflight = ray.wait(inflight, num_returns=1)
+        for ref in ready:
+            yield ray.get(ref)
+        inflight += [remote.remote(j) for j in itertools.islice(pending, len(ready))]

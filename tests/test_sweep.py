@@ -1,0 +1,152 @@
+"""`gavagai sweep`: refusals before any run; Ray and serial give the same reports;
+a sweep killed at any moment resumes with every run there exactly once."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gavagai.cli import main
+from gavagai.evaluation.sweep_report import interval
+from tests.test_cli_run import GOOD
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def spec(tmp_path_factory):
+    path = tmp_path_factory.mktemp("specs") / "tiny.toml"
+    path.write_text(GOOD)
+    return path
+
+
+def _refused(capsys, needle):
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and needle in err, err
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--seeds", "5-3"], "--seeds"),
+        (["--seeds", "a-b"], "--seeds"),
+        (["--seeds", "1,1"], "--seeds"),
+        (["--seeds", "0-999999999"], "--seeds"),
+        (["--set", "max_gap=0.3"], "--set"),
+        (["--set", "learner.max_gap"], "--set"),
+        (["--set", "learner.colour=3"], "learner.colour"),
+        (["--set", "learner.nobody.reg=3"], "learner.nobody"),
+        (["--set", "spec.colour=red"], "colour"),
+        (["--set", "spec.demos_per_task=1,4"], "demos_per_task"),
+        (["--workers", "0"], "--workers"),
+        (["--address", "127.0.0.1:1"], "--address"),
+    ],
+)
+def test_refused_before_any_run(spec, tmp_path, capsys, argv, needle):
+    out = tmp_path / "sw"
+    assert main(["sweep", str(spec), "--seeds", "0", *argv, "--out", str(out)]) == 2
+    _refused(capsys, needle)
+    assert not out.exists()
+
+
+def test_unknown_spec_is_refused(tmp_path, capsys):
+    assert main(["sweep", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "sw")]) == 2
+    _refused(capsys, "nope.toml")
+
+
+def test_interval_is_scipys_percentile_bootstrap():
+    from scipy.stats import bootstrap
+
+    v = [0.5, 0.7, 0.9, 1.0, 0.8, 0.6]
+    ref = bootstrap(
+        (v,),
+        lambda x: sum(x) / len(x),
+        vectorized=False,
+        n_resamples=2000,
+        method="percentile",
+        random_state=0,
+    ).confidence_interval
+    c = interval(v)
+    assert c["mean"] == pytest.approx(0.75)
+    assert c["lo"] == pytest.approx(ref.low, abs=1e-12) and c["hi"] == pytest.approx(
+        ref.high, abs=1e-12
+    )
+    assert interval([1.0, 1.0])["lo"] == 1.0 and interval([None])["mean"] is None
+
+
+def _reports(out: Path) -> dict:
+    found = {}
+    for p in sorted(out.rglob("report.json")):
+        r = json.loads(p.read_text())
+        r.pop("timing_s")
+        found[str(p.relative_to(out).parent)] = r
+    return found
+
+
+def _sweep(spec, out, *extra) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "gavagai.cli", "sweep", str(spec), "--seeds", "0-2"]
+    return subprocess.Popen(
+        [*cmd, "--set", "learner.reg=0.05", "--out", str(out), "--quiet", *extra],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+@pytest.fixture(scope="module")
+def serial(spec, tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial") / "sw"
+    proc = _sweep(spec, out, "--workers", "1")
+    _, err = proc.communicate(timeout=1200)
+    assert proc.returncode == 0, err
+    return out
+
+
+@pytest.mark.slow
+def test_serial_sweep_writes_every_run_and_the_summary(serial):
+    reports = _reports(serial)
+    assert [k.rsplit("/", 1)[1] for k in reports] == ["seed_0", "seed_1", "seed_2"]
+    assert all(k.startswith("tiny/learner.reg-0.05+") for k in reports)
+    lines = [json.loads(x) for x in (serial / "sweep.jsonl").read_text().splitlines()]
+    assert [x["seed"] for x in lines] == [0, 1, 2] and {x["status"] for x in lines} == {"ok"}
+    md = (serial / "sweep.md").read_text()
+    assert "Paired differences" in md and "default-paper" in md
+    assert all(
+        (serial / "plots" / f"{m}.png").stat().st_size > 5000 for m in ("ari", "selection_accuracy")
+    )
+
+
+@pytest.mark.slow
+def test_ray_with_two_workers_gives_identical_reports(spec, serial, tmp_path):
+    out = tmp_path / "sw"
+    proc = _sweep(spec, out, "--workers", "2")
+    _, err = proc.communicate(timeout=1200)
+    assert proc.returncode == 0, err
+    assert _reports(out) == _reports(serial)
+
+
+@pytest.mark.slow
+def test_sigkill_then_resume_gives_each_run_once(spec, serial, tmp_path):
+    out = tmp_path / "sw"
+    proc = _sweep(spec, out, "--workers", "1")
+    end = time.monotonic() + 600
+    while len(list(out.rglob("report.json"))) < 1 and time.monotonic() < end:
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    assert 1 <= len(list(out.rglob("report.json"))) < 3
+    assert not (out / "sweep.md").exists()
+    proc = _sweep(spec, out, "--workers", "1")
+    _, err = proc.communicate(timeout=1200)
+    assert proc.returncode == 0, err
+    assert _reports(out) == _reports(serial)
+    lines = [json.loads(x) for x in (out / "sweep.jsonl").read_text().splitlines()]
+    assert sorted(x["key"] for x in lines) == sorted({x["key"] for x in lines})  # once each
+    assert len(lines) == 3 and not list(out.rglob(".gavagai-work.*"))
