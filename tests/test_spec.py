@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from gavagai.errors import InputError
+from gavagai.perception import framings as framings_mod
 from gavagai.teacher import spec as spec_mod
 from gavagai.teacher.spec import (
     Box,
@@ -205,14 +206,19 @@ def test_point_resolve_and_box_sampling():
     assert not box.overlaps(Box((0.25, 2.0), (-1.25, -0.5)))
 
 
-def test_register_framing_extends_the_one_list(monkeypatch, tmp_path):
-    monkeypatch.setattr(spec_mod, "FRAMINGS", spec_mod.FRAMINGS)
+def test_register_framing_extends_the_one_list(tmp_path):
     path = write(tmp_path, BASE.replace('["robot", "object"]', '["robot", "start-target"]'))
     with pytest.raises(InputError, match="start-target"):
         load_spec(path)
-    spec_mod.register_framing("start-target")
-    assert "start-target" in spec_mod.FRAMINGS
-    assert load_spec(path).framings == ("robot", "start-target")
+    spec_mod.register_framing(
+        "start-target", origin=lambda obj, start: start, complexity=1.0, doc="test framing"
+    )
+    try:
+        assert "start-target" in spec_mod.FRAMINGS
+        assert load_spec(path).framings == ("robot", "start-target")
+    finally:
+        framings_mod.FRAMINGS.remove("start-target")
+    assert "start-target" not in spec_mod.FRAMINGS
 
 
 # -------------------------------------------------------------------- errors

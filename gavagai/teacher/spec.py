@@ -24,6 +24,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from gavagai.errors import InputError
+from gavagai.perception import framings as _framings
+from gavagai.perception.framings import register_framing
 
 __all__ = [
     "DIRECTIONS",
@@ -50,22 +52,11 @@ __all__ = [
     "register_framing",
 ]
 
-#: Framings a spec may name, in the learner's coordinate systems: "robot" (absolute,
-#: the paper's f_1 / f_r), "object" (object-centred, f_2 / f_o), "start" (centred on
-#: the hand's start, f_s) and "robot+object" (the two concatenated, experiment 1's
-#: f_3), and beyond the paper "start-origin" / "start-object" (centred on the
-#: robot's (0, 0) or on the object, first axis pointing to the hand's start: the
-#: paper's own suggested cure for its task 7; see gavagai.perception.framings).
-#: The one list of known framings: extend it with :func:`register_framing`
-#: (always read it as ``spec.FRAMINGS``, not through a copied name).
-FRAMINGS: tuple[str, ...] = (
-    "robot",
-    "object",
-    "start",
-    "robot+object",
-    "start-origin",
-    "start-object",
-)
+#: Framings a spec may name: a live view of the names in the one registry,
+#: :data:`gavagai.perception.framings.FRAMINGS` (name, maths, complexity, doc; the
+#: table in docs/spec.md). A framing registered there with :func:`register_framing`
+#: (or ``@FRAMINGS.add``) is in it at once; always read it as ``spec.FRAMINGS``.
+FRAMINGS = _framings.NAMES
 
 #: Learner configurations: "default" (this project's choices) or "paper" (the
 #: paper's algorithm as printed, read as in the notes).
@@ -85,19 +76,6 @@ PUSH_HEADINGS: tuple[str, ...] = ("away", "from-start")
 #: The highest nominal hand speed a response may ask for (paper units per second):
 #: the teacher's hand stays below about 2 units/s everywhere.
 MAX_SPEED = 1.5
-
-
-def register_framing(name: str) -> None:
-    """Add a framing name to :data:`FRAMINGS` so that specs may use it.
-
-    The learner module that implements a new framing (e.g. a start-to-target
-    frame for the paper's task 7) registers it at import time.
-    """
-    global FRAMINGS
-    if not isinstance(name, str) or not name.strip() or name != name.strip():
-        raise ValueError(f"a framing name is a non-empty string without spaces, got {name!r}")
-    if name not in FRAMINGS:
-        FRAMINGS = (*FRAMINGS, name)
 
 
 # --------------------------------------------------------------------------- values
