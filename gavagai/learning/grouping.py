@@ -361,17 +361,28 @@ class DefaultGrouping:
         Framing of each group.
     framing_evidence_ : ndarray of shape (n_groups_, F)
         Mean pair similarity ``w_f`` within each group, per framing.
+    track_error_ : ndarray of shape (n_groups_, F)
+        Mean track error of each group per framing (state units; NaN when
+        ``fit`` got no ``tracks``).
     weights_ : ndarray of shape (F, N, N)
         The pair similarities ``w_f(i, j)`` in input order.
 
     Notes
     -----
-    Framing choice: the framing with the highest mean pair similarity, unless a
+    Framing choice, in two steps. First, where the movements go and converge
+    (only when ``fit`` gets ``tracks``): policy similarity compares directions
+    only, and for short straight movements (a reach, a push) several framings
+    make them look alike while only one makes them end at the same place. Each
+    member's track is compared with the other members' (distance to their
+    nearest points, weighted towards the end of the movement, see
+    :func:`_track_errors`), and a framing is kept unless its mean error is more
+    than ``1 / theta`` times the smallest one. Second, among the kept framings,
+    the one with the highest mean pair similarity, unless a
     simpler framing is statistically indistinguishable from it: the difference of
     mean pair similarities is compared to its jackknife standard error over the
     group's members (leave one demonstration out), and a framing within one
     standard error counts as tied. Groups of two cannot be jackknifed and take
-    the best framing outright.
+    the best kept framing outright.
 
     The p-values of the gap test treat the pair similarities as independent,
     which they are not (pairs share demonstrations); ``alpha`` is therefore a
@@ -402,8 +413,22 @@ class DefaultGrouping:
         self.min_group_size = min_group_size
         self.framing_complexity = framing_complexity
 
-    def fit(self, Delta: np.ndarray, y: None = None) -> DefaultGrouping:
-        """Group the demonstrations of the distance tensor ``Delta`` (F, N, N)."""
+    def fit(
+        self,
+        Delta: np.ndarray,
+        y: None = None,
+        *,
+        tracks: list[np.ndarray] | None = None,
+    ) -> DefaultGrouping:
+        """Group the demonstrations of the distance tensor ``Delta`` (F, N, N).
+
+        ``tracks`` (optional): per framing, an array (N, S, d) of each
+        demonstration's hand states in that framing at S equally spaced moments
+        of its movement (normalised time, from its first motion to its end; d = 2
+        per part of a concatenation). With it the framing of each group also
+        accounts for where its movements go and converge, not only for their
+        directions (see the class Notes).
+        """
         delta = _check_delta(Delta)
         n_f, n, _ = delta.shape
         if not 0 < self.theta < 1:
@@ -411,6 +436,7 @@ class DefaultGrouping:
         if not 0 <= self.alpha < 1:
             raise InputError(None, "alpha", f"must be in [0, 1), got {self.alpha}")
         complexity = self._complexity(n_f)
+        tracks = _check_tracks(tracks, n_f, n)
         order = _canonical_order(delta)
         w = _background_weights(delta[:, order][:, :, order], self.theta)
         clusters = self._agglomerate(w)
@@ -422,13 +448,24 @@ class DefaultGrouping:
         inv = np.argsort(order)
         w_input[:] = w[:, inv][:, :, inv]
         self.weights_ = w_input
+        self._choose_framings(groups, complexity, tracks)
+        return self
+
+    def _choose_framings(self, groups: list[np.ndarray], complexity: np.ndarray, tracks) -> None:
+        """``framings_``, ``framing_evidence_`` and ``track_error_`` (see class Notes)."""
+        n_f = self.weights_.shape[0]
         evidence = np.zeros((len(groups), n_f))
+        track_error = np.full((len(groups), n_f), np.nan)
         framings = np.zeros(len(groups), dtype=int)
         for g, members in enumerate(groups):
-            evidence[g], framings[g] = self._framing(w_input, np.sort(members), complexity)
+            members = np.sort(members)
+            fits = np.ones(n_f, dtype=bool)
+            if tracks is not None:
+                track_error[g], fits = _track_candidates(tracks, members, self.theta)
+            evidence[g], framings[g] = self._framing(self.weights_, members, complexity, fits)
         self.framing_evidence_ = evidence
+        self.track_error_ = track_error
         self.framings_ = framings
-        return self
 
     def fit_predict(self, Delta: np.ndarray, y: None = None) -> np.ndarray:
         """Fit and return ``labels_``."""
@@ -511,12 +548,14 @@ class DefaultGrouping:
         return bool(p < self.alpha)
 
     @staticmethod
-    def _framing(w: np.ndarray, members: np.ndarray, complexity: np.ndarray) -> tuple:
-        """Mean pair similarity per framing and the chosen framing (see class Notes)."""
+    def _framing(
+        w: np.ndarray, members: np.ndarray, complexity: np.ndarray, allowed: np.ndarray
+    ) -> tuple:
+        """Mean pair similarity per framing, and the framing chosen among ``allowed``."""
         sub = w[:, members][:, :, members]
         m = len(members)
         mean = sub.sum(axis=(1, 2)) / (m * (m - 1))
-        best = int(np.argmax(mean))
+        best = int(np.flatnonzero(allowed)[np.argmax(mean[allowed])])
         if m < 3:
             return mean, best
         # Jackknife: mean pair similarity with member i left out, per framing.
@@ -524,7 +563,66 @@ class DefaultGrouping:
         loo = (sub.sum(axis=(1, 2))[:, None] - 2 * row) / ((m - 1) * (m - 2))
         diff = loo[best][None, :] - loo  # (F, m)
         se = np.sqrt((m - 1) / m * np.sum((diff - diff.mean(axis=1, keepdims=True)) ** 2, axis=1))
-        tied = (mean[best] - mean) <= se
+        tied = allowed & ((mean[best] - mean) <= se)
         candidates = np.flatnonzero(tied)
         simplest = candidates[complexity[candidates] == complexity[candidates].min()]
         return mean, int(simplest[np.argmax(mean[simplest])])
+
+
+def _check_tracks(tracks, n_f: int, n: int) -> list[np.ndarray] | None:
+    """Tracks as F finite arrays (N, S, 2K); ``None`` stays ``None``."""
+    if tracks is None:
+        return None
+    if len(tracks) != n_f:
+        raise ValueError(f"tracks: need one array per framing ({n_f}), got {len(tracks)}")
+    out = []
+    for f, t in enumerate(tracks):
+        a = np.asarray(t, dtype=float)
+        if a.ndim != 3 or a.shape[0] != n or a.shape[1] < 2 or a.shape[2] % 2:
+            raise ValueError(f"tracks[{f}]: expected an (N={n}, S, 2K) array, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"tracks[{f}]: must be finite")
+        out.append(a)
+    return out
+
+
+def _track_errors(tracks: np.ndarray) -> np.ndarray:
+    """How far each member's track lies from the others', weighted towards its end.
+
+    ``tracks`` (m, S, 2): for each moment of member ``i``'s track, the distance
+    to the nearest point of the other members' tracks (where they went, whatever
+    the timing or the phase of a closed figure), averaged with weights rising
+    linearly from 0 at the first motion to 1 at the end. The end is where a
+    movement converges (a reach's target, a push's end, the figure it settles
+    on); the start says nothing, since every movement starts at its start and so
+    all of them coincide there in the start framing.
+    """
+    from scipy.spatial import cKDTree
+
+    m, n_s, _ = tracks.shape
+    dist = np.empty((m, n_s))
+    for i in range(m):
+        rest = np.concatenate([tracks[j] for j in range(m) if j != i])
+        dist[i] = cKDTree(rest).query(tracks[i])[0]
+    weight = np.linspace(0.0, 1.0, n_s)
+    return dist @ weight / weight.sum()
+
+
+def _track_candidates(tracks: list[np.ndarray], members: np.ndarray, theta: float) -> tuple:
+    """Per framing, the group's mean track error, and the framings that fit the tracks.
+
+    A concatenation fits as well as its best part. A framing fits unless its
+    error is more than ``1 / theta`` times the smallest one (with ``theta = 0.5``:
+    twice as loose as the tightest framing), the same scale-free ratio by which a
+    pair counts as similar. A ratio, not a significance test: with four members
+    a paired test can hardly reject anything, while a tiny but consistent
+    difference (a circle about (0, 0) is as tight in start-origin as in the
+    robot frame) must not count.
+    """
+    per_member = []
+    for t in tracks:
+        sub = t[members]
+        parts = [_track_errors(sub[:, :, 2 * k : 2 * k + 2]) for k in range(t.shape[2] // 2)]
+        per_member.append(min(parts, key=lambda e: float(e.mean())))
+    error = np.array(per_member).mean(axis=1)  # (F,)
+    return error, error <= error.min() / theta

@@ -27,17 +27,6 @@ from gavagai.learning.selection import DiscriminantSelector, GaussianSelector
 from gavagai.learning.similarity import similarity_tensor
 from gavagai.perception.framings import get_framing
 
-#: How much of the context a framing depends on: the default grouping's tie-break
-#: between framings the data cannot tell apart (prefer the simpler explanation).
-FRAMING_COMPLEXITY = {
-    "robot": 0.0,
-    "object": 1.0,
-    "start": 1.0,
-    "robot+object": 2.0,
-    "start-origin": 2.0,
-    "start-object": 3.0,
-}
-
 #: Speech prototypes per learner: the paper's 3-D projection merges word means
 #: within 0.03 of each other; 16 prototypes separate them (reference notes:
 #: leave-one-out 1-NN 0.71-0.91 in 3-D, 0.98 in 16-D).
@@ -167,6 +156,23 @@ def _tube_radius(states: Sequence[np.ndarray]) -> float:
     return float(max(np.percentile(np.concatenate(d), 90), 0.05))
 
 
+#: Moments at which a demonstration's track is sampled for the framing choice.
+TRACK_SAMPLES = 50
+
+
+def framed_track(states: np.ndarray, velocity: np.ndarray, n: int = TRACK_SAMPLES) -> np.ndarray:
+    """States at ``n`` equally spaced moments from the first motion to the end: (n, d).
+
+    Normalised time puts demonstrations of different durations side by side;
+    it starts at the first motion (:func:`_moving_span`) so that the rest before
+    it does not count as part of the movement.
+    """
+    s = np.asarray(states, float)[_moving_span(velocity)]
+    t = np.linspace(0.0, 1.0, len(s))
+    u = np.linspace(0.0, 1.0, n)
+    return np.stack([np.interp(u, t, s[:, c]) for c in range(s.shape[1])], axis=1)
+
+
 class Learner:
     """Unsupervised multi-task imitation learner (scikit-learn style).
 
@@ -205,6 +211,11 @@ class Learner:
     grouping : estimator or None
         Replaces the variant's grouping (an object with ``fit(Delta)``,
         ``labels_``, ``n_groups_``, ``framings_``): for ablations.
+    goals : bool
+        The default grouping's framing choice accounts for where each group's
+        movements go and converge (their framed tracks, see
+        :class:`~gavagai.learning.grouping.DefaultGrouping`) as well as for their
+        directions; ``False`` only to measure what that does.
     random_state : int or None
     """
 
@@ -219,6 +230,7 @@ class Learner:
         max_gap: float | None = 0.5,
         duration_margin: float = 1.3,
         policy: str | None = None,
+        goals: bool = True,
         random_state=None,
     ) -> None:
         if variant not in ("default", "paper"):
@@ -232,6 +244,7 @@ class Learner:
         self.max_gap = max_gap
         self.duration_margin = duration_margin
         self.policy = policy
+        self.goals = goals
         self.random_state = random_state
 
     # -- learning -----------------------------------------------------------
@@ -261,9 +274,14 @@ class Learner:
             grouping = PaperGrouping(random_state=self.random_state)
         else:
             grouping = DefaultGrouping(
-                framing_complexity=[FRAMING_COMPLEXITY.get(f, 1.0) for f in self.framings]
+                framing_complexity=[get_framing(f).complexity for f in self.framings]
             )
-        grouping.fit(self.delta_)
+        if isinstance(grouping, DefaultGrouping) and self.goals and not paper:
+            v = vels[0]  # the same speeds in every framing (rotations keep them)
+            tracks = [np.stack([framed_track(x, v[i]) for i, x in enumerate(s)]) for s in states]
+            grouping.fit(self.delta_, tracks=tracks)
+        else:
+            grouping.fit(self.delta_)
         self.grouping_ = grouping
         self.labels_ = np.asarray(grouping.labels_)
         self.n_groups_ = int(grouping.n_groups_)
