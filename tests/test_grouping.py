@@ -357,3 +357,53 @@ def test_bad_delta_raises_input_error(delta):
     for est in (PaperGrouping(), DefaultGrouping()):
         with pytest.raises(InputError):
             est.fit(delta)
+
+
+def track_set(labels, spreads, seed=0, n_s=20):
+    """Tracks per framing: each task's own path plus a per-demonstration offset
+    of the given size (how far the demonstrations lie apart in that framing)."""
+    rng = np.random.default_rng(seed)
+    base = {t: rng.normal(size=(n_s, 2)) * 3 for t in np.unique(labels)}
+    out = []
+    for spread in spreads:
+        offsets = rng.normal(size=(len(labels), 1, 2)) * spread
+        out.append(np.stack([base[t] for t in labels]) + offsets)
+    return out
+
+
+def test_tracks_choose_among_framings_directions_cannot_tell_apart():
+    delta, labels, _ = block_delta(3, framings=1)
+    twin = np.concatenate([delta, delta])  # directions: no difference
+    # The second framing makes the demonstrations lie ten times closer: it wins
+    # although it is the more complex one.
+    tight = track_set(labels, [1.0, 0.1])
+    est = DefaultGrouping(framing_complexity=[0, 1]).fit(twin, tracks=tight)
+    np.testing.assert_array_equal(est.framings_, 1)
+    assert np.all(est.track_error_[:, 1] < est.track_error_[:, 0])
+    # Less than 1 / theta = 2 times tighter: the tie-break to the simpler stays.
+    close = track_set(labels, [1.0, 0.8])
+    est = DefaultGrouping(framing_complexity=[0, 1]).fit(twin, tracks=close)
+    np.testing.assert_array_equal(est.framings_, 0)
+    # Without tracks the grouping is what it was, and the labels never change.
+    plain = DefaultGrouping(framing_complexity=[0, 1]).fit(twin)
+    np.testing.assert_array_equal(plain.framings_, 0)
+    np.testing.assert_array_equal(plain.labels_, est.labels_)
+    assert np.isnan(plain.track_error_).all()
+
+
+def test_a_concatenation_fits_tracks_as_well_as_its_best_part():
+    delta, labels, _ = block_delta(4, framings=1)
+    three = np.concatenate([delta, delta, delta])
+    robot, obj = track_set(labels, [1.0, 0.1])
+    tracks = [robot, obj, np.concatenate([robot, obj], axis=2)]
+    est = DefaultGrouping(framing_complexity=[0, 1, 2]).fit(three, tracks=tracks)
+    np.testing.assert_allclose(est.track_error_[:, 2], est.track_error_[:, 1])
+    np.testing.assert_array_equal(est.framings_, 1)  # the simpler of the two that fit
+
+
+def test_bad_tracks_raise():
+    delta, labels, _ = block_delta(0, framings=1)
+    with pytest.raises(ValueError, match="tracks"):
+        DefaultGrouping().fit(delta, tracks=track_set(labels, [1.0, 1.0]))
+    with pytest.raises(ValueError, match="tracks"):
+        DefaultGrouping().fit(delta, tracks=[np.zeros((len(labels), 5, 3))])

@@ -257,6 +257,8 @@ class Learner:
         return states, vels
 
     def fit(self, contexts: np.ndarray, demos: Sequence[Demonstration]) -> Learner:
+        for name in self.framings:
+            get_framing(name)  # an unknown framing raises KeyError before any work
         contexts = np.asarray(contexts, float)
         if len(contexts) != len(demos):
             raise ValueError("one context vector per demonstration")

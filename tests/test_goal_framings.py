@@ -1,0 +1,157 @@
+"""Framing choice that sees goals: reaches and pushes towards the object, towards
+the origin and along the start-to-object heading, and a stroke drawn from the hand
+start when starts vary little.
+
+Policy similarity compares directions only; for such short straight movements
+several framings make them look alike, and only one makes them end at the same
+place. The fast tests give the learner the teacher's own paths (no body); the slow
+one runs a spec written here through the whole pipeline and judges it by the
+project's success metrics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gavagai.learning.learner import Demonstration, Learner
+from gavagai.teacher.responses import response_path
+from gavagai.teacher.spec import parse_spec
+
+RATE = 20.0
+FRAMINGS = ("robot", "object", "start", "start-object")
+
+#: One spec, every task a goal-directed movement in its own region of the
+#: workspace; the default start box is small (0.5 x 0.25 units).
+SPEC = """
+name = "goals"
+seed = 0
+framings = ["robot", "object", "start", "start-object"]
+demos_per_task = 4
+tests_per_task = 4
+
+[defaults]
+object = { x = [-0.5, 0.5], y = [1.25, 1.75] }
+start = { x = [-0.25, 0.25], y = [-1.0, -0.75] }
+speech = "none"
+gesture = "none"
+
+[[tasks]]
+name = "reach-object"
+object = { x = [-1.5, -0.75], y = [0.25, 1.0] }
+response = { kind = "reach", target = "object" }
+framing = "object"
+
+[[tasks]]
+name = "push-from-start"
+object = { x = [0.75, 1.5], y = [0.25, 1.0] }
+response = { kind = "push", distance = 0.6, heading = "from-start" }
+framing = "start-object"
+
+[[tasks]]
+name = "reach-origin"
+start = { x = [1.25, 1.75], y = [0.5, 1.0] }
+response = { kind = "reach", target = "origin" }
+framing = "robot"
+
+[[tasks]]
+name = "push-away"
+speech = "away"
+response = { kind = "push", distance = 0.6 }
+framing = "object"
+
+[[tasks]]
+name = "stroke"
+speech = "letter"
+response = { kind = "lasa", shape = "Sshape", size = 1.0 }
+framing = "start"
+"""
+
+
+def spec(leave_out: str | None = None):
+    """``SPEC``, optionally without one task."""
+    import tomllib
+
+    data = tomllib.loads(SPEC)
+    data["tasks"] = [t for t in data["tasks"] if t["name"] != leave_out]
+    return parse_spec(data, "test_goal_framings.SPEC")
+
+
+def teacher_demos(seed: int, leave_out: str | None = None, per_task: int = 4):
+    """The teacher's paths for every task (4 each), as the learner sees them."""
+    s = spec(leave_out)
+    rng = np.random.default_rng(seed)
+    demos, truth = [], []
+    for task in s.tasks:
+        for _ in range(per_task):
+            start, obj = task.start.sample(rng), task.object.sample(rng)
+            t, xy = response_path(task.response, start, obj, rng, rate_hz=RATE)
+            vel = np.gradient(xy, 1.0 / RATE, axis=0)
+            demos.append(Demonstration(xy, vel, obj, start, float(t[-1] - t[0])))
+            truth.append(task.name)
+    return s, demos, np.array(truth)
+
+
+def framing_per_task(learner, truth):
+    """True task -> the framing of the group that holds exactly its demonstrations."""
+    out = {}
+    for g in range(learner.n_groups_):
+        members = learner.labels_ == g
+        tasks = set(truth[members])
+        if len(tasks) == 1 and members.sum() == (truth == next(iter(tasks))).sum():
+            out[tasks.pop()] = learner.group_framings_[g]
+    return out
+
+
+def right_tasks(framings, seed, goals):
+    """Tasks grouped exactly and given their true framing, by the default learner."""
+    s, demos, truth = teacher_demos(seed, None if "start-object" in framings else "push-from-start")
+    learner = Learner(framings, "default", random_state=seed, goals=goals)
+    learner.fit(np.zeros((len(demos), 1)), demos)
+    true = {t.name: t.framing for t in s.tasks}
+    return {(seed, t) for t, f in framing_per_task(learner, truth).items() if f == true[t]}, true
+
+
+@pytest.mark.parametrize("framings", [("robot", "object", "start"), FRAMINGS])
+def test_seeing_goals_rights_framings_and_breaks_none(framings):
+    """On the same demonstrations (seeds 0-4), the framing choice that sees where
+    movements go gets every task right that the direction-only choice gets right,
+    and more. With the paper's framings the push along the start-to-object
+    heading has no true framing among the candidates and is left out."""
+    with_goals, without = set(), set()
+    for seed in range(5):
+        with_goals |= right_tasks(framings, seed, True)[0]
+        without |= right_tasks(framings, seed, False)[0]
+    assert without <= with_goals
+    assert len(with_goals) > len(without)
+
+
+def test_the_tightest_framing_of_a_reach_is_its_target():
+    """Reaches to the object are tightest where they end, in the object frame."""
+    _, demos, truth = teacher_demos(1, "push-from-start")
+    learner = Learner(("robot", "object", "start"), "default", random_state=0)
+    learner.fit(np.zeros((len(demos), 1)), demos)
+    tightest = {}
+    for g in range(learner.n_groups_):
+        tasks = set(truth[learner.labels_ == g])
+        if len(tasks) == 1:
+            tightest[tasks.pop()] = int(np.argmin(learner.grouping_.track_error_[g]))
+    assert tightest["reach-object"] == 1  # object
+    assert tightest["reach-origin"] == 0  # robot
+
+
+@pytest.mark.slow
+def test_goal_directed_spec_end_to_end(tmp_path):
+    """The spec above through teacher, body, both learners and reproductions.
+
+    Judged by the project's metrics: every task grouped exactly, with its true
+    framing, and at least 3 of its 4 reproductions successful (the default
+    learner; before the framing choice saw goals, seed 0 gave 3/5 framings right).
+    """
+    from gavagai.experiment import run_experiment
+
+    report = run_experiment(spec(), tmp_path / "goals", video=False, show_progress=False)
+    for task in report["framing"]["per_task"]:
+        assert report["grouping"]["per_task"][task], task
+        assert report["framing"]["per_task"][task], (task, report["framing"]["predicted"])
+        assert report["reproduction"]["per_task"][task]["rate"] >= 0.75, task
