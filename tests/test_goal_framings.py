@@ -146,7 +146,8 @@ def test_goal_directed_spec_end_to_end(tmp_path):
 
     Judged by the project's metrics: every task grouped exactly, with its true
     framing, and at least 3 of its 4 reproductions successful (the default
-    learner; before the framing choice saw goals, seed 0 gave 3/5 framings right).
+    learner; before the framing choice saw goals, seed 0 gave 2/5 framings right
+    and 10/20 reproductions).
     """
     from gavagai.experiment import run_experiment
 
