@@ -215,7 +215,8 @@ class Learner:
         The default grouping's framing choice accounts for where each group's
         movements go and converge (their framed tracks, see
         :class:`~gavagai.learning.grouping.DefaultGrouping`) as well as for their
-        directions; ``False`` only to measure what that does.
+        directions; ``False`` only to measure what that does. The paper
+        learner's grouping has no such step (it is not used there).
     random_state : int or None
     """
 
