@@ -132,8 +132,9 @@ def test_a_registered_framing_runs_end_to_end(midway, tmp_path):
     from gavagai.experiment import run_experiment
 
     s = spec.parse_spec(tomllib.loads(MIDWAY_SPEC), "MIDWAY_SPEC")
-    report = run_experiment(s, tmp_path / "midway", video=False, show_progress=False)
-    assert report["candidate_framings"] == ["robot", "object", "midway"]
+    run = run_experiment(s, tmp_path / "midway", video=False, show_progress=False)
+    assert run["candidate_framings"] == ["robot", "object", "midway"]
+    report = run["learners"]["default"]
     assert report["grouping"]["tasks_recovered"] == 2
     assert report["framing_accuracy"] == 1.0
     assert report["reproduction"]["success_rate"] == 1.0

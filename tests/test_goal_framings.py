@@ -151,7 +151,8 @@ def test_goal_directed_spec_end_to_end(tmp_path):
     """
     from gavagai.experiment import run_experiment
 
-    report = run_experiment(spec(), tmp_path / "goals", video=False, show_progress=False)
+    run = run_experiment(spec(), tmp_path / "goals", video=False, show_progress=False)
+    report = run["learners"]["default"]
     for task in report["framing"]["per_task"]:
         assert report["grouping"]["per_task"][task], task
         assert report["framing"]["per_task"][task], (task, report["framing"]["predicted"])
