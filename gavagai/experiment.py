@@ -91,7 +91,7 @@ def learn(
     learner = get_learner(variant).make(spec.framings, random_state=spec.seed, **learner_kwargs)
     learner.fit(cd, demonstrations(demos))
     t2 = time.perf_counter()
-    selected = learner.select(ct)
+    selected = learner.select(ct) if len(tests) else np.zeros(0, int)  # tests_per_task = 0
     return LearnerResult(
         variant,
         enc,

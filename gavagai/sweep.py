@@ -199,7 +199,7 @@ def connect_ray(address: str | None, workers: int | None) -> None:
     import ray
 
     if address is not None:
-        _probe(address)
+        check_address(address)
     kwargs = dict(include_dashboard=False, logging_level="ERROR", log_to_driver=False)
     try:
         if address is None:
@@ -210,7 +210,15 @@ def connect_ray(address: str | None, workers: int | None) -> None:
         raise InputError(None, "--address", f"cannot join Ray at {address!r}: {exc}") from None
 
 
-def _probe(address: str) -> None:
+def disconnect_ray() -> None:
+    """Stop the local Ray (or leave the cluster) if this process joined one."""
+    import sys
+
+    if "ray" in sys.modules and sys.modules["ray"].is_initialized():
+        sys.modules["ray"].shutdown()
+
+
+def check_address(address: str) -> None:
     """Refuse at once a head that does not answer (Ray itself retries for minutes)."""
     import socket
     import tempfile

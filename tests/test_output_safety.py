@@ -210,3 +210,16 @@ def test_sigkill_debris_is_cleaned_by_the_next_run(spec, tmp_path):
     report = json.loads((out / "report.json").read_text())
     assert np.isfinite(report["learners"]["default"]["grouping"]["ari"])
     assert _run(spec, "--out", out, "--force") == 0  # ours: replaced
+
+
+@pytest.mark.slow
+def test_no_tests_is_a_run_that_learns_and_says_so(spec, tmp_path):
+    """``tests_per_task = 0`` is documented: groups are learnt, nothing is reproduced."""
+    spec.write_text(GOOD.replace("tests_per_task = 1", "tests_per_task = 0"))
+    out = tmp_path / "out"
+    assert _run(spec, "--out", out) == 0
+    report = json.loads((out / "report.json").read_text())
+    sec = report["learners"]["default"]
+    assert sec["grouping"]["tasks_recovered"] == 2
+    assert sec["selection_accuracy"] is None and sec["reproduction"]["n"] == 0
+    assert "group selection | - |" in (out / "report.md").read_text()

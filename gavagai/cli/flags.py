@@ -6,12 +6,12 @@ import math
 from pathlib import Path
 
 from gavagai.errors import InputError
+from gavagai.teacher.resources import MAX_VIDEO_FPS, MAX_VIDEO_SIDE
 
-#: Video frame sizes accepted on the command line (H.264 yuv420p needs even sizes;
-#: 4096 x 4096 RGB frames are 48 MiB each, and frames stream to the encoder).
-VIDEO_SIZE = (16, 4096)
-#: Frame rates accepted (beyond 120 fps a 500 Hz simulation has no new state to show).
-VIDEO_FPS = (1, 120)
+#: Video frame sizes and rates accepted on the command line: the spec's caps
+#: (docs/spec.md, "Resource caps"); H.264 yuv420p needs even sizes.
+VIDEO_SIZE = (16, MAX_VIDEO_SIDE)
+VIDEO_FPS = (1, MAX_VIDEO_FPS)
 
 
 def finite(value: float, flag: str, *, lo: float, hi: float) -> float:

@@ -67,13 +67,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     check_output_folder(out, force=args.force, uses=[args.spec, args.dataset])
     if not args.no_video:
         from gavagai.body.render import check_rendering
+        from gavagai.teacher.resources import check_video_memory
 
+        check_video_memory(spec)
         check_rendering()
     if args.dataset is not None:
         from gavagai.teacher.dataset import load_dataset
 
         load_dataset(args.dataset)  # validate before anything is made
     _check_learners(args.learner)
+    _warn_if_long(spec, video=not args.no_video)
     report = run_experiment(
         spec,
         out,
@@ -87,6 +90,23 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"wrote {out}/report.md, report.json, figures/" + (", videos/" if not args.no_video else "")
     )
     return 0
+
+
+#: Runs estimated longer than this (s) are announced with the estimate at the start.
+LONG_RUN_S = 600.0
+
+
+def _warn_if_long(spec, video: bool) -> None:
+    from gavagai.teacher.resources import estimate_run_seconds
+
+    est = estimate_run_seconds(spec, video)
+    if est > LONG_RUN_S:
+        print(
+            f"gavagai: {spec.name} will take about {est / 60:.0f} min here (an estimate); "
+            "progress below, Ctrl-C stops it cleanly",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def _check_learners(names: list[str] | None) -> None:

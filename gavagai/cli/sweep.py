@@ -65,6 +65,22 @@ def parse_seeds(text: str) -> list[int]:
     return out
 
 
+def _executor(todo, workers: int | None, address: str | None):
+    """Serial with ``--workers 1`` (no Ray); else Ray, local or the cluster at ``address``."""
+    from gavagai import sweep
+
+    if workers == 1 and address is None:
+        return 1, sweep.run_serial(todo)
+    if not todo:
+        return workers or 1, iter(())
+    sweep.connect_ray(address, None if address else (workers or os.cpu_count() or 1))
+    if workers is None:
+        import ray
+
+        workers = int(ray.cluster_resources().get("CPU", 1))
+    return workers, sweep.run_ray(todo, workers)
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from gavagai import sweep
     from gavagai.cli.run import RENDERS
@@ -73,23 +89,25 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     seeds = parse_seeds(args.seeds)
     if args.workers is not None and args.workers < 1:
         raise InputError(None, "--workers", f"expected an integer >= 1, got {args.workers}")
+    if args.address is not None:
+        sweep.check_address(args.address)
     jobs = sweep.expand(args.spec, seeds, args.set)
     if len(jobs) > MAX_RUNS:
         raise InputError(None, "--set", f"{len(jobs)} runs: more than {MAX_RUNS}")
     out = args.out or RENDERS / f"{jobs[0].spec_name}_sweep"
     folder = SweepFolder.open(out, jobs, uses=args.spec, force=args.force)
     todo = [j for j in jobs if not folder.done(j)]
-    workers = args.workers or (os.cpu_count() or 1)
-    if todo and (workers > 1 or args.address):
-        sweep.connect_ray(args.address, None if args.address else workers)
-    outcomes = (
-        sweep.run_serial(todo)
-        if workers == 1 and not args.address
-        else (sweep.run_ray(todo, workers))
-    )
-    folder.collect(
-        outcomes, total=len(jobs), n_done=len(jobs) - len(todo), workers=workers, quiet=args.quiet
-    )
+    try:
+        workers, outcomes = _executor(todo, args.workers, args.address)
+        folder.collect(
+            outcomes,
+            total=len(jobs),
+            n_done=len(jobs) - len(todo),
+            workers=workers,
+            quiet=args.quiet,
+        )
+    finally:
+        sweep.disconnect_ray()
     failures = folder.finish(jobs)
     print(f"wrote {out}/sweep.md ({len(jobs) - len(failures)} of {len(jobs)} runs)")
     for f in failures:

@@ -100,7 +100,7 @@ class ContextEncoder:
             if gest is not None:
                 parts.append(gest[i])
             rows.append(np.concatenate(parts))
-        return np.asarray(rows)
+        return np.asarray(rows, float).reshape(len(rows), len(self.names_))  # (0, D) for none
 
     def no_gesture(self, episode_id: str) -> np.ndarray:
         """A random point of the gesture space when the teacher makes no gesture.
