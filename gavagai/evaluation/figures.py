@@ -673,7 +673,41 @@ def affinity_matrix(
 _RUN_KEYS = ("task", "hand", "object0", "object_final", "start", "selected", "framing", "success")
 
 
-def reproductions(  # noqa: C901 (one panel per task; to split)
+def _empty_panel(ax, col: int) -> None:
+    """A task with fewer tests than the widest row: say so in the first panel only."""
+    if col:
+        ax.set_axis_off()
+        return
+    ax.text(0.5, 0.5, "no test run", transform=ax.transAxes, ha="center", va="center", color="0.5")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def _reproduction_panel(ax, r: dict, time_cmap, time_norm) -> None:
+    """One reproduction: the asked figure ghosted, the hand coloured by time, the object."""
+    if r["ghost"] is not None:
+        ax.plot(*r["ghost"].T, "--", color="0.55", lw=1.3, zorder=1)
+    hand = r["hand"]
+    if len(hand) >= 2:
+        seg = np.stack([hand[:-1], hand[1:]], axis=1)
+        lc = LineCollection(seg, cmap=time_cmap, norm=time_norm, linewidths=1.6, zorder=3)
+        lc.set_array(np.linspace(0.0, 1.0, len(seg)))
+        ax.add_collection(lc)
+    o0, o1 = r["object0"], r["object_final"]
+    ax.plot(*o0, "o", ms=9, color=_OBJECT, mec="k", mew=0.6, zorder=2)
+    if np.linalg.norm(o1 - o0) > 0.02:
+        ax.plot([o0[0], o1[0]], [o0[1], o1[1]], ":", color=_OBJECT, lw=1.0, zorder=2)
+        ax.plot(*o1, "o", ms=9, mfc="none", mec=_OBJECT, mew=1.6, zorder=2)
+    ax.plot(*r["start"], "^", ms=7, color="k", zorder=4)
+    ax.set_title(
+        f"{'✓' if r['success'] else '✗'} {r['selected']}\nframing: {r['framing']}",
+        color=_SUCCESS if r["success"] else _FAILURE,
+        fontweight="bold",
+        fontsize=8.5,
+    )
+
+
+def reproductions(
     path: str | os.PathLike,
     runs: Sequence[Mapping],
     *,
@@ -764,46 +798,9 @@ def reproductions(  # noqa: C901 (one panel per task; to split)
                 if row == n_rows - 1:
                     ax.set_xlabel("x (paper units)")
                 if col >= len(tests):
-                    if col == 0:
-                        ax.text(
-                            0.5,
-                            0.5,
-                            "no test run",
-                            transform=ax.transAxes,
-                            ha="center",
-                            va="center",
-                            color="0.5",
-                        )
-                        ax.set_xticks([])
-                        ax.set_yticks([])
-                    else:
-                        ax.set_axis_off()
-                    continue
-                r = tests[col]
-                if r["ghost"] is not None:
-                    ax.plot(*r["ghost"].T, "--", color="0.55", lw=1.3, zorder=1)
-                hand = r["hand"]
-                if len(hand) >= 2:
-                    seg = np.stack([hand[:-1], hand[1:]], axis=1)
-                    t = np.linspace(0.0, 1.0, len(seg))
-                    lc = LineCollection(
-                        seg, cmap=time_cmap, norm=time_norm, linewidths=1.6, zorder=3
-                    )
-                    lc.set_array(t)
-                    ax.add_collection(lc)
-                o0, o1 = r["object0"], r["object_final"]
-                ax.plot(*o0, "o", ms=9, color=_OBJECT, mec="k", mew=0.6, zorder=2)
-                if np.linalg.norm(o1 - o0) > 0.02:
-                    ax.plot([o0[0], o1[0]], [o0[1], o1[1]], ":", color=_OBJECT, lw=1.0, zorder=2)
-                    ax.plot(*o1, "o", ms=9, mfc="none", mec=_OBJECT, mew=1.6, zorder=2)
-                ax.plot(*r["start"], "^", ms=7, color="k", zorder=4)
-                mark = "✓" if r["success"] else "✗"
-                ax.set_title(
-                    f"{mark} {r['selected']}\nframing: {r['framing']}",
-                    color=_SUCCESS if r["success"] else _FAILURE,
-                    fontweight="bold",
-                    fontsize=8.5,
-                )
+                    _empty_panel(ax, col)
+                else:
+                    _reproduction_panel(ax, tests[col], time_cmap, time_norm)
         fig.colorbar(
             ScalarMappable(norm=time_norm, cmap=time_cmap),
             ax=axes.ravel().tolist(),

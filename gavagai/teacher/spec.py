@@ -578,7 +578,91 @@ def _show(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSpec:  # noqa: C901
+def _control_rate(p: _Parser, data: dict) -> float:
+    from gavagai.teacher.workspace import control_rates
+
+    rate = p.number(data.get("control_rate_hz", 20.0), "control_rate_hz", lo=1.0, hi=1000.0)
+    if rate not in control_rates():
+        raise p.fail(
+            "control_rate_hz",
+            f"must divide the body's physics rate {max(control_rates()):g} Hz into whole "
+            f"steps: one of {', '.join(f'{r:g}' for r in control_rates())}; got {rate:g}",
+        )
+    return rate
+
+
+def _framings(p: _Parser, raw) -> tuple[str, ...]:
+    if not isinstance(raw, list) or not raw:
+        raise p.fail("framings", f"expected a non-empty list of framings, got {_show(raw)}")
+    framings = tuple(p.framing(f, f"framings[{i}]") for i, f in enumerate(raw))
+    for i, f in enumerate(framings):
+        if f in framings[:i]:
+            raise p.fail(f"framings[{i}]", f"framing {f!r} listed twice")
+    return framings
+
+
+def _video(p: _Parser, raw) -> Video:
+    v = p.table(raw, "video")
+    p.keys(v, "video", {"width", "height", "fps"})
+    size = {}
+    for key in ("width", "height"):
+        if key in v:
+            size[key] = p.integer(v[key], f"video.{key}", lo=16)
+            if size[key] % 2:
+                raise p.fail(f"video.{key}", f"must be even, got {size[key]}")
+    return Video(**size, fps=p.integer(v.get("fps", 20), "video.fps", lo=1))
+
+
+def _defaults(p: _Parser, raw) -> Defaults:
+    d = p.table(raw, "defaults")
+    p.keys(d, "defaults", _DEFAULT_KEYS)
+    base = Defaults()
+    return Defaults(
+        object=p.box(d["object"], "defaults.object") if "object" in d else base.object,
+        start=p.box(d["start"], "defaults.start") if "start" in d else base.start,
+        speech=p.speech(d["speech"], "defaults.speech") if "speech" in d else None,
+        gesture=p.gesture(d["gesture"], "defaults.gesture") if "gesture" in d else None,
+    )
+
+
+def _tasks(p: _Parser, raw_tasks, defaults: Defaults) -> tuple[list[Task], list[tuple]]:
+    """The tasks, and for each the fields that name its response, object and start regions."""
+    if not isinstance(raw_tasks, list):
+        raise p.fail("tasks", f"expected [[tasks]] tables, got {_show(raw_tasks)}")
+    if not raw_tasks:
+        raise p.fail("tasks", "empty: expected at least one [[tasks]] table")
+    tasks: list[Task] = []
+    fields: list[tuple[str, str, str]] = []
+    for i, raw in enumerate(raw_tasks):
+        w = f"tasks[{i}]"
+        t = p.table(raw, w)
+        p.keys(t, w, _TASK_KEYS, required=("name", "response", "framing"))
+        tname = p.name(t["name"], f"{w}.name")
+        if any(other.name == tname for other in tasks):
+            raise p.fail(f"{w}.name", f"duplicate task name {tname!r}")
+        tasks.append(_task(p, t, w, tname, defaults))
+        fields.append(
+            tuple(
+                f"{w}.{k}" if k in t or k == "response" else f"defaults.{k}"
+                for k in ("response", "object", "start")
+            )
+        )
+    return tasks, fields
+
+
+def _task(p: _Parser, t: dict, w: str, name: str, defaults: Defaults) -> Task:
+    return Task(
+        name=name,
+        response=p.response(t["response"], f"{w}.response"),
+        framing=p.framing(t["framing"], f"{w}.framing"),
+        speech=p.speech(t["speech"], f"{w}.speech") if "speech" in t else defaults.speech,
+        gesture=p.gesture(t["gesture"], f"{w}.gesture") if "gesture" in t else defaults.gesture,
+        object=p.box(t["object"], f"{w}.object") if "object" in t else defaults.object,
+        start=p.box(t["start"], f"{w}.start") if "start" in t else defaults.start,
+    )
+
+
+def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSpec:
     """Check a spec given as a dict (as :mod:`tomllib` reads it) and build it.
 
     Parameters
@@ -608,84 +692,11 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
 
     learner = p.string(data.get("learner", "default"), "learner", tuple(LEARNERS))
     voices = p.string(data.get("speech_voices", "one"), "speech_voices", SPEECH_VOICES)
-    rate = p.number(data.get("control_rate_hz", 20.0), "control_rate_hz", lo=1.0, hi=1000.0)
-    from gavagai.teacher.workspace import control_rates
-
-    if rate not in control_rates():
-        raise p.fail(
-            "control_rate_hz",
-            f"must divide the body's physics rate {max(control_rates()):g} Hz into whole "
-            f"steps: one of {', '.join(f'{r:g}' for r in control_rates())}; got {rate:g}",
-        )
-
-    raw_framings = data["framings"]
-    if not isinstance(raw_framings, list) or not raw_framings:
-        raise p.fail(
-            "framings", f"expected a non-empty list of framings, got {_show(raw_framings)}"
-        )
-    framings = tuple(p.framing(f, f"framings[{i}]") for i, f in enumerate(raw_framings))
-    for i, f in enumerate(framings):
-        if f in framings[:i]:
-            raise p.fail(f"framings[{i}]", f"framing {f!r} listed twice")
-
-    video = Video()
-    if "video" in data:
-        v = p.table(data["video"], "video")
-        p.keys(v, "video", {"width", "height", "fps"})
-        size = {}
-        for key in ("width", "height"):
-            if key in v:
-                size[key] = p.integer(v[key], f"video.{key}", lo=16)
-                if size[key] % 2:
-                    raise p.fail(f"video.{key}", f"must be even, got {size[key]}")
-        fps = p.integer(v.get("fps", 20), "video.fps", lo=1)
-        video = Video(**size, fps=fps)
-
-    defaults = Defaults()
-    if "defaults" in data:
-        d = p.table(data["defaults"], "defaults")
-        p.keys(d, "defaults", _DEFAULT_KEYS)
-        defaults = Defaults(
-            object=p.box(d["object"], "defaults.object") if "object" in d else defaults.object,
-            start=p.box(d["start"], "defaults.start") if "start" in d else defaults.start,
-            speech=p.speech(d["speech"], "defaults.speech") if "speech" in d else None,
-            gesture=p.gesture(d["gesture"], "defaults.gesture") if "gesture" in d else None,
-        )
-
-    raw_tasks = data["tasks"]
-    if not isinstance(raw_tasks, list):
-        raise p.fail("tasks", f"expected [[tasks]] tables, got {_show(raw_tasks)}")
-    if not raw_tasks:
-        raise p.fail("tasks", "empty: expected at least one [[tasks]] table")
-    tasks: list[Task] = []
-    fields: list[tuple[str, str, str]] = []
-    for i, raw in enumerate(raw_tasks):
-        w = f"tasks[{i}]"
-        t = p.table(raw, w)
-        p.keys(t, w, _TASK_KEYS, required=("name", "response", "framing"))
-        tname = p.name(t["name"], f"{w}.name")
-        for other in tasks:
-            if other.name == tname:
-                raise p.fail(f"{w}.name", f"duplicate task name {tname!r}")
-        tasks.append(
-            Task(
-                name=tname,
-                response=p.response(t["response"], f"{w}.response"),
-                framing=p.framing(t["framing"], f"{w}.framing"),
-                speech=p.speech(t["speech"], f"{w}.speech") if "speech" in t else defaults.speech,
-                gesture=p.gesture(t["gesture"], f"{w}.gesture")
-                if "gesture" in t
-                else defaults.gesture,
-                object=p.box(t["object"], f"{w}.object") if "object" in t else defaults.object,
-                start=p.box(t["start"], f"{w}.start") if "start" in t else defaults.start,
-            )
-        )
-        fields.append(
-            tuple(
-                f"{w}.{k}" if k in t or k == "response" else f"defaults.{k}"
-                for k in ("response", "object", "start")
-            )
-        )
+    rate = _control_rate(p, data)
+    framings = _framings(p, data["framings"])
+    video = _video(p, data["video"]) if "video" in data else Video()
+    defaults = _defaults(p, data["defaults"]) if "defaults" in data else Defaults()
+    tasks, fields = _tasks(p, data["tasks"], defaults)
     _check_triggers_distinct(p, tasks)
     from gavagai.teacher.workspace import check_tasks_reachable
 
