@@ -14,31 +14,9 @@ from gavagai.errors import InputError
 from gavagai.teacher import workspace
 from gavagai.teacher.demos import _whole_periods, make_episodes
 from gavagai.teacher.spec import load_spec
+from tests.test_spec import BASE, write
 
 ROOT = Path(__file__).resolve().parents[1]
-
-BASE = """\
-name = "t"
-framings = ["robot", "object"]
-
-[[tasks]]
-name = "one"
-speech = "flower"
-response = { kind = "circle", center = "object", radius = 0.5 }
-framing = "object"
-
-[[tasks]]
-name = "two"
-response = { kind = "square", side = 0.5, corner = "bottom-right", at = "object" }
-object = { x = [-1.0, -0.25], y = [-1.25, -0.5] }
-framing = "object"
-"""
-
-
-def write(tmp_path: Path, text: str) -> Path:
-    path = tmp_path / "spec.toml"
-    path.write_text(text, encoding="utf-8")
-    return path
 
 
 def test_reachable_agrees_with_the_bodys_inverse_kinematics():
