@@ -6,12 +6,21 @@ the previous one ended (not where the hand is), so tracking errors never
 accumulate into drift. At every physics step the controller computes
 
     F   = Lambda (a_ref + Kp (x_ref - x) + Kd (v_ref - J qd) - Jdot qd)
-    tau = J^T F + N^T M (Kn (q0 - q) - Dn qd) + qfrc_bias - qfrc_passive
+    tau = J^T F + N^T M (Kn P (q0 - q) - Dn qd) + qfrc_bias - qfrc_passive
 
-with the task-space inertia ``Lambda = (J M^-1 J^T)^-1`` and the mass-weighted
-null space ``N = I - M^-1 J^T Lambda J``. Measured in the reference notes:
+with the task-space inertia ``Lambda = (J M^-1 J^T)^-1``, the mass-weighted
+null space ``N = I - M^-1 J^T Lambda J`` and the joint-metric null-space
+projector ``P = I - J^T (J J^T)^-1 J``. Measured in the reference notes:
 dropping the acceleration feed-forward doubles the error and dropping the
 passive-force compensation multiplies it by 13.
+
+Why ``P``: without it the posture settles where ``(q - q0)^T M (q - q0)`` is
+least, and the light wrist takes the whole deviation from ``q0``; on strokes
+near the base (LASA W shape, circles at the workspace's lower corners) it drove
+the wrist onto its 160 degree limit, giving 1.6-2.9 mm RMS (W) and up to 24 mm
+RMS (a circle of radius 0.5 at (3.25, -2.25)). With ``P`` the posture settles
+nearest ``q0`` in joint angles, as inverse kinematics resets it, and the same
+runs track at 0.0003 mm and 0.04 mm RMS (measurements in docs/body.md).
 """
 
 from __future__ import annotations
@@ -130,8 +139,13 @@ class OperationalSpaceController:
         Lambda = _inv_sym2(self._minv_jt[:, :n] @ J.T)
         jdot_qd = self._jdot[:2, :n] @ qd
         F = Lambda @ (a_ref + self.kp * (x_ref - x) + self.kd * (v_ref - v) - jdot_qd)
+        # Posture error projected on the kinematic null space in the joint (not
+        # the mass) metric: its equilibrium is the posture nearest ``rest`` in
+        # plain joint angles, the one inverse kinematics resets to.
+        dq = self.rest - data.qpos[:n]
+        dq = dq - J.T @ (_inv_sym2(J @ J.T) @ (J @ dq))
         u = self._u
-        u[:n] = self.kn * (self.rest - data.qpos[:n]) - self.dn * qd
+        u[:n] = self.kn * dq - self.dn * qd
         mujoco.mj_mulM(m, data, self._mu, u)
         tau_null = self._mu[:n] - J.T @ (Lambda @ (J @ u[:n]))
         return J.T @ F + tau_null + data.qfrc_bias[:n] - data.qfrc_passive[:n]
