@@ -20,7 +20,7 @@ import numpy as np
 
 # isort: on
 from gavagai.body.env import make_environment
-from gavagai.body.physics import MODEL_PATH
+from gavagai.body.physics import model_xml
 from gavagai.body.render import VideoSettings, render_frames
 from gavagai.body.run import closed_loop
 
@@ -30,7 +30,7 @@ def best_of(f, n=3):
 
 
 def raw_steps_per_s(n=20000):
-    m = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    m = mujoco.MjModel.from_xml_string(model_xml())
     d = mujoco.MjData(m)
     t = time.perf_counter()
     for _ in range(n):

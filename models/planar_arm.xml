@@ -32,7 +32,7 @@
   <default>
     <joint type="hinge" axis="0 0 1" damping="0.02" armature="0.001" limited="true"/>
     <geom contype="0" conaffinity="0" friction="0.3 0.005 0.0001"/>
-    <motor ctrllimited="false" gear="1"/>
+    <motor ctrllimited="true" gear="1"/>
   </default>
 
   <worldbody>
@@ -80,9 +80,18 @@
     </body>
   </worldbody>
 
+  <!--
+    Torque limits (N m): twice the peak torques measured on the sane workload,
+    rounded up: `gavagai run` of exp1, exp2 and exp2_beyond (seed 0, every
+    demonstration replay and every closed-loop reproduction of both learners)
+    peaked at 5.14, 3.37 and 1.86 N m (shoulder, elbow, wrist; the peaks are the
+    one-step acceleration impulses at policy-period boundaries of reproductions;
+    teacher replays alone stay under 1.3, 0.6 and 0.3). MuJoCo clamps the
+    controller's torques to these ranges.
+  -->
   <actuator>
-    <motor name="shoulder" joint="shoulder"/>
-    <motor name="elbow" joint="elbow"/>
-    <motor name="wrist" joint="wrist"/>
+    <motor name="shoulder" joint="shoulder" ctrlrange="-11 11"/>
+    <motor name="elbow" joint="elbow" ctrlrange="-7 7"/>
+    <motor name="wrist" joint="wrist" ctrlrange="-4 4"/>
   </actuator>
 </mujoco>

@@ -28,6 +28,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from gavagai.body.workspace import Workspace
+
 
 class OperationalSpaceController:
     """Hand position/velocity tracking for the planar arm (first ``n_arm`` dofs).
@@ -43,6 +45,10 @@ class OperationalSpaceController:
         Task-space stiffness (1/s^2). ``kd`` defaults to critical damping ``2 sqrt(kp)``.
     kn, dn : float
         Null-space stiffness and damping (joint space, 1/s^2 and 1/s).
+    workspace : Workspace, optional
+        Convex set (metres) the reference is kept in (see :meth:`command`).
+    period : float
+        Control period (s): how long one command is held.
     """
 
     def __init__(
@@ -56,6 +62,8 @@ class OperationalSpaceController:
         kn: float = 100.0,
         dn: float = 20.0,
         n_arm: int = 3,
+        workspace: Workspace | None = None,
+        period: float = 0.05,
     ) -> None:
         self.model = model
         self.site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
@@ -66,6 +74,8 @@ class OperationalSpaceController:
         self.kp = float(kp)
         self.kd = 2.0 * np.sqrt(self.kp) if kd is None else float(kd)
         self.kn, self.dn = float(kn), float(dn)
+        self.workspace = workspace
+        self.period = float(period)
         nv = model.nv
         self._jacp = np.zeros((3, nv))
         self._jdot = np.zeros((3, nv))
@@ -96,10 +106,20 @@ class OperationalSpaceController:
         self._v_before = self.v
 
     def command(self, data: mujoco.MjData, velocity: np.ndarray) -> None:
-        """Start a new period with hand velocity ``velocity`` (m/s) from now."""
+        """Start a new period with hand velocity ``velocity`` (m/s) from now.
+
+        When the period's end would leave :attr:`workspace`, the end is
+        projected onto it and the velocity lowered to reach the projection: the
+        workspace is convex, so the whole reference stays inside.
+        """
         velocity = np.asarray(velocity, float)
-        self.x_k = self.x_k + self.v * (data.time - self.t_k)
+        self.x_k = self._held(data.time)
         self.t_k = data.time
+        ws = self.workspace
+        if ws is not None:
+            end = self.x_k + velocity * self.period
+            if not ws.contains(end):
+                velocity = (ws.project(end) - self.x_k) / self.period
         # The velocity change is a step: feed it forward as one physics step of
         # acceleration, so the reference stays exactly piecewise linear.
         self._a_impulse = (velocity - self.v) / self.model.opt.timestep
@@ -107,8 +127,21 @@ class OperationalSpaceController:
         self._v_before = self.v
         self.v = velocity.copy()
 
+    def _held(self, time: float) -> np.ndarray:
+        """Reference position at ``time``; it stops at the end of the period."""
+        dt = time - self.t_k
+        if dt > self.period + 0.5 * self.model.opt.timestep:
+            dt = self.period
+        return self.x_k + self.v * dt
+
     def reference(self, time: float) -> tuple[np.ndarray, np.ndarray]:
-        """Reference hand position and velocity (m, m/s) at ``time``."""
+        """Reference hand position and velocity (m, m/s) at ``time``.
+
+        A command is held for one period; without a new one the reference
+        stops where the period ended, so it never runs out of the workspace.
+        """
+        if time - self.t_k > self.period + 0.5 * self.model.opt.timestep:
+            return self.x_k + self.v * self.period, self._zero2
         return self.x_k + self.v * (time - self.t_k), self.v
 
     # -- control law -------------------------------------------------------

@@ -8,17 +8,16 @@ observation are. Units are paper units throughout.
 from __future__ import annotations
 
 import collections
+import math
 
 import numpy as np
 from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
-from gavagai.body.physics import Physics
+from gavagai.body.physics import MAX_SPEED, Physics
 
-#: Commands are clipped to this speed (paper units / s): about 3x the fastest
-#: human demonstration, enough for any policy and safe for the controller.
-MAX_SPEED = 5.0
+__all__ = ["MAX_SPEED", "ArmEnvironment", "HandVelocityTask", "make_environment"]
 
 
 class HandVelocityTask(base.Task):
@@ -46,7 +45,9 @@ class HandVelocityTask(base.Task):
         return specs.BoundedArray((2,), np.float64, -MAX_SPEED, MAX_SPEED, name="hand_velocity")
 
     def before_step(self, action, physics: Physics) -> None:
-        physics.command_velocity(np.clip(np.asarray(action, float), -MAX_SPEED, MAX_SPEED))
+        # Saturation, workspace projection and refusal of non-finite commands
+        # happen in the physics, for every caller.
+        physics.command_velocity(action)
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         return collections.OrderedDict(
@@ -81,14 +82,23 @@ class ArmEnvironment(control.Environment):
 def make_environment(
     control_rate_hz: float = 20.0, time_limit: float = float("inf"), **controller_kwargs
 ) -> ArmEnvironment:
-    """The arm environment with the policy running at ``control_rate_hz``."""
+    """The arm environment with the policy running at ``control_rate_hz``.
+
+    The physics steps at most every 2 ms (the model's timestep): at rates that
+    do not divide 500 Hz (1000 Hz, 300 Hz, ...) the timestep is shortened to
+    ``1 / (rate * n)`` with ``n`` the fewest steps per period that keep it
+    <= 2 ms, so every period is a whole number of steps. Rates dividing 500 Hz
+    (20 Hz, 1 Hz, ...) keep the model's timestep exactly.
+    """
+    rate = float(control_rate_hz)
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"control rate must be a positive number of Hz, got {control_rate_hz!r}")
     physics = Physics.load(**controller_kwargs)
-    n_sub = round(1.0 / (control_rate_hz * physics.model.opt.timestep))
-    if n_sub < 1 or abs(n_sub * control_rate_hz * physics.model.opt.timestep - 1) > 1e-9:
-        raise ValueError(
-            f"control rate {control_rate_hz} Hz is not a whole divisor of the physics rate "
-            f"{1 / physics.model.opt.timestep:.0f} Hz"
-        )
+    dt0 = physics.model.opt.timestep
+    n_sub = max(1, math.ceil(1.0 / (rate * dt0) - 1e-9))
+    if abs(n_sub * rate * dt0 - 1.0) > 1e-9:
+        physics.model.opt.timestep = 1.0 / (rate * n_sub)
+    physics.controller.period = n_sub * physics.model.opt.timestep
     return ArmEnvironment(
         physics,
         HandVelocityTask(),

@@ -7,6 +7,9 @@ step stale, a constant ``v dt`` error measured in the reference notes.
 
 from __future__ import annotations
 
+import importlib.resources
+import importlib.resources.abc
+import math
 from pathlib import Path
 
 import mujoco
@@ -15,15 +18,54 @@ from dm_control import mujoco as dm_mujoco
 
 from gavagai.body import kinematics, units
 from gavagai.body.controller import OperationalSpaceController
+from gavagai.body.workspace import REACH_FRACTION, Workspace
 from gavagai.errors import OutOfReach
 
-MODEL_PATH = Path(__file__).resolve().parents[2] / "models" / "planar_arm.xml"
+MODEL_NAME = "planar_arm.xml"
+
+
+def model_file() -> Path | importlib.resources.abc.Traversable:
+    """Where the MJCF is: the checkout's ``models/`` beside this source tree if there
+    is one, else the installed package data ``gavagai.models`` (a wheel).
+
+    The checkout wins so that code run from a worktree never reads the model of
+    another checkout that an editable install maps ``gavagai.models`` to.
+    """
+    here = Path(__file__).resolve().parents[2] / "models" / MODEL_NAME
+    if here.is_file():
+        return here
+    return importlib.resources.files("gavagai.models") / MODEL_NAME
+
+
+def model_xml() -> str:
+    """The MJCF text of the arm (see :func:`model_file`)."""
+    return model_file().read_text(encoding="utf-8")
+
+
+#: The model file at import time (a path in a checkout or an unzipped install).
+MODEL_PATH = model_file()
 
 #: Null-space posture (rad): curled, elbow to the right. From it, nearest-to-rest
 #: inverse kinematics reaches the whole workspace plus margin with every joint at
 #: least 15 degrees from its limits and within about 80 degrees of this posture
 #: (tests/test_body.py checks the grid).
 REST_POSTURE = np.deg2rad([45.0, 75.0, 60.0])
+
+#: The hand's speed limit (paper units / s; 0.25 m/s): commands faster than
+#: this are scaled down to it, keeping their direction. The teacher's hand never
+#: exceeds ``teacher.responses.SPEED_CAP`` = 1.9 units/s, so policies learnt
+#: from it ask for less; the limit leaves 2.6x that for closed-loop corrections.
+#: At this speed, reversing direction in one 20 Hz period stays within the
+#: motors' torque range (models/planar_arm.xml) except for the one-step impulse.
+MAX_SPEED = 5.0
+
+
+class BodyFailure(RuntimeError):
+    """The body was given a command it cannot execute (not a finite 2-vector).
+
+    A run that meets one stops there and records the reason
+    (:attr:`gavagai.body.run.BodyRun.failure`); the caller goes on.
+    """
 
 
 class Physics(dm_mujoco.Physics):
@@ -38,7 +80,7 @@ class Physics(dm_mujoco.Physics):
 
     @classmethod
     def load(cls, **controller_kwargs) -> Physics:
-        physics = cls.from_xml_path(str(MODEL_PATH))
+        physics = cls.from_xml_string(model_xml())
         physics.controller = OperationalSpaceController(
             physics.model.ptr, "hand", REST_POSTURE, **controller_kwargs
         )
@@ -55,6 +97,10 @@ class Physics(dm_mujoco.Physics):
             lower=m.jnt_range[:3, 0].copy(),
             upper=m.jnt_range[:3, 1].copy(),
         )
+        reach = REACH_FRACTION * float(physics.geometry.lengths.sum())
+        physics.controller.workspace = Workspace(physics.geometry.base, reach)
+        #: The workspace in paper units (see :mod:`gavagai.body.workspace`).
+        physics.workspace = Workspace(units.to_paper(physics.geometry.base), units.to_paper(reach))
         return physics
 
     # -- accessors (paper units) ------------------------------------------
@@ -101,10 +147,13 @@ class Physics(dm_mujoco.Physics):
         Raises
         ------
         OutOfReach
-            If no posture reaches ``hand`` with every joint clear of its limits.
+            If ``hand`` is outside the workspace (or no posture reaches it with
+            every joint clear of its limits).
         """
         hand = np.asarray(hand, float)
-        q = kinematics.inverse(self.geometry, units.to_metres(hand), REST_POSTURE)
+        q = None
+        if self.workspace.contains(hand):
+            q = kinematics.inverse(self.geometry, units.to_metres(hand), REST_POSTURE)
         if q is None:
             raise OutOfReach(
                 f"hand position ({hand[0]:.3f}, {hand[1]:.3f}) is out of the arm's reach"
@@ -120,12 +169,39 @@ class Physics(dm_mujoco.Physics):
         self.controller.reset(d)
 
     def reachable(self, hand: np.ndarray) -> bool:
-        q = kinematics.inverse(self.geometry, units.to_metres(hand), REST_POSTURE)
-        return q is not None
+        """Whether :meth:`place` accepts ``hand``: inside the workspace and reached by
+        inverse kinematics with every joint clear of its limits (one point, slow:
+        for many points use :meth:`reachable_mask`)."""
+        hand = np.asarray(hand, float)
+        if not self.workspace.contains(hand):
+            return False
+        return kinematics.inverse(self.geometry, units.to_metres(hand), REST_POSTURE) is not None
+
+    def reachable_mask(self, points: np.ndarray) -> np.ndarray:
+        """Boolean mask (...,) of the points (..., 2) (paper units) the hand can be placed at
+        and commanded to: :meth:`reachable` in closed form over arrays (tested equal)."""
+        return self.workspace.contains(points)
 
     def command_velocity(self, velocity: np.ndarray) -> None:
-        """Hand velocity (paper units / s) for the coming control period."""
-        self.controller.command(self.data.ptr, units.to_metres(velocity))
+        """Hand velocity (paper units / s) for the coming control period.
+
+        Faster than :data:`MAX_SPEED` is scaled down to it (same direction); a
+        period whose end leaves the workspace is projected onto it (by the
+        controller). Raises :class:`BodyFailure` for anything but a finite 2-vector.
+        """
+        v = np.asarray(velocity, dtype=float)
+        if v.shape != (2,) or not np.isfinite(v).all():
+            raise BodyFailure(
+                f"hand velocity command {np.asarray(velocity).tolist()!r} is not a finite 2-vector"
+            )
+        speed = math.hypot(v[0], v[1])
+        if speed > MAX_SPEED:
+            v = v * (MAX_SPEED / speed)
+        self.controller.command(self.data.ptr, units.to_metres(v))
+
+    def warning_count(self) -> int:
+        """MuJoCo warnings raised since the last reset (all kinds)."""
+        return int(self.data.ptr.warning.number.sum())
 
     def step(self, nstep: int = 1) -> None:
         m, d, ctrl = self.model.ptr, self.data.ptr, self.controller

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from gavagai.body import units
-from gavagai.body.physics import MODEL_PATH
+from gavagai.body.physics import model_xml
 from gavagai.body.run import BodyRun
 from gavagai.errors import RenderingUnavailable
 
@@ -54,7 +54,7 @@ def _make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Ren
 
 def check_rendering() -> None:
     """Fail early, with the alternatives, when no off-screen GL context can be made."""
-    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    model = mujoco.MjModel.from_xml_string(model_xml())
     _make_renderer(model, 16, 16).close()
 
 
@@ -112,7 +112,7 @@ def render_frames(
     title: str | None = None,
 ) -> np.ndarray:
     """RGB frames (n, h, w, 3) of ``run``; ``ghosts`` are paths (paper units) drawn faint."""
-    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    model = mujoco.MjModel.from_xml_string(model_xml())
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, settings.width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, settings.height)
     data = mujoco.MjData(model)

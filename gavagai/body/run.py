@@ -11,9 +11,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from dm_control.rl.control import PhysicsError
 
 from gavagai.body import units
 from gavagai.body.env import ArmEnvironment, make_environment
+from gavagai.body.physics import BodyFailure
 
 
 @dataclass
@@ -29,6 +31,10 @@ class BodyRun:
         hand and reference positions, ``velocity_fine``, ``velocity_reference_fine``
         (S, 2) achieved and commanded hand velocities, all in paper units.
     qpos : (S, nq) joint positions at every physics step (for rendering).
+    failure : why the run stopped early (a non-finite command, or MuJoCo found
+        the state invalid), None when it ran to its end. A failed run holds
+        what happened up to the failure (K may be shorter than asked, even 0).
+    warnings : MuJoCo warnings raised during the run (``data.warning`` counts).
     """
 
     times: np.ndarray
@@ -42,6 +48,8 @@ class BodyRun:
     velocity_fine: np.ndarray
     velocity_reference_fine: np.ndarray
     qpos: np.ndarray
+    failure: str | None = None
+    warnings: int = 0
 
     @property
     def duration(self) -> float:
@@ -59,22 +67,31 @@ def _run(
     ts = env.reset(start=start, object=obj, object_contact=object_contact)
     physics = env.physics
     physics.tracking_log, physics.qpos_log = [], []
-    h = env.control_timestep()
     obs = [ts.observation]
     commands = np.zeros((n_steps, 2))
+    failure = None
     try:
         for k in range(n_steps):
             v = np.asarray(next_velocity(k, ts.observation), float)
-            commands[k] = v
-            ts = env.step(v)
+            commands[k] = v if v.shape == (2,) else np.nan
+            try:
+                ts = env.step(v)
+            except (BodyFailure, PhysicsError) as exc:
+                failure = f"stopped at period {k} of {n_steps}: {exc}"
+                commands = commands[:k]
+                break
             obs.append(ts.observation)
         log = np.array(physics.tracking_log, float).reshape(-1, 9)
-        qpos = np.array(physics.qpos_log, float)
+        qpos = np.array(physics.qpos_log, float).reshape(-1, physics.model.nq)
     finally:
         physics.tracking_log, physics.qpos_log = None, None
+    return _body_run(env, obs, commands, log, qpos, failure, physics.warning_count())
+
+
+def _body_run(env, obs, commands, log, qpos, failure, warnings) -> BodyRun:
     t0 = log[0, 0] if len(log) else 0.0
     return BodyRun(
-        times=np.arange(n_steps + 1) * h,
+        times=np.arange(len(obs)) * env.control_timestep(),
         hand=np.array([o["hand_position"] for o in obs]),
         hand_velocity=np.array([o["hand_velocity"] for o in obs]),
         object=np.array([o["object_position"] for o in obs]),
@@ -85,6 +102,8 @@ def _run(
         velocity_fine=units.to_paper(log[:, 5:7]),
         velocity_reference_fine=units.to_paper(log[:, 7:9]),
         qpos=qpos,
+        failure=failure,
+        warnings=warnings,
     )
 
 
@@ -107,7 +126,8 @@ def replay(
     positions = np.asarray(positions, float)
     env = env or make_environment(control_rate_hz)
     h = env.control_timestep()
-    n = int(np.floor((times[-1] - times[0]) / h + 1e-9))
+    # Whole periods of the path; a path shorter than one period still gets one.
+    n = max(1, int(np.floor((times[-1] - times[0]) / h + 1e-9)))
     tk = times[0] + np.arange(n + 1) * h
     nodes = np.stack([np.interp(tk, times, positions[:, i]) for i in range(2)], 1)
     vel = np.diff(nodes, axis=0) / h
