@@ -20,7 +20,7 @@ near the base (LASA W shape, circles at the workspace's lower corners) it drove
 the wrist onto its 160 degree limit, giving 1.6-2.9 mm RMS (W) and up to 24 mm
 RMS (a circle of radius 0.5 at (3.25, -2.25)). With ``P`` the posture settles
 nearest ``q0`` in joint angles, as inverse kinematics resets it, and the same
-runs track at 0.0003 mm and 0.04 mm RMS (measurements in docs/body.md).
+runs track at 0.0003 mm and 0.04 mm RMS (tests/test_body_tracking.py).
 """
 
 from __future__ import annotations

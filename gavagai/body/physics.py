@@ -18,7 +18,7 @@ from dm_control import mujoco as dm_mujoco
 
 from gavagai.body import kinematics, units
 from gavagai.body.controller import OperationalSpaceController
-from gavagai.body.workspace import REACH_FRACTION, Workspace
+from gavagai.body.workspace import Workspace
 from gavagai.errors import OutOfReach
 
 MODEL_NAME = "planar_arm.xml"
@@ -97,10 +97,10 @@ class Physics(dm_mujoco.Physics):
             lower=m.jnt_range[:3, 0].copy(),
             upper=m.jnt_range[:3, 1].copy(),
         )
-        reach = REACH_FRACTION * float(physics.geometry.lengths.sum())
-        physics.controller.workspace = Workspace(physics.geometry.base, reach)
+        x0, x1, y0, y1 = units.reachable_box()
         #: The workspace in paper units (see :mod:`gavagai.body.workspace`).
-        physics.workspace = Workspace(units.to_paper(physics.geometry.base), units.to_paper(reach))
+        physics.workspace = Workspace(np.array([x0, y0]), np.array([x1, y1]))
+        physics.controller.workspace = physics.workspace.scaled(units.SCALE)
         return physics
 
     # -- accessors (paper units) ------------------------------------------

@@ -1,20 +1,24 @@
-"""The body's workspace: where the hand may be asked to go, in closed form.
+"""The body's workspace: where the hand may be placed and commanded to go.
 
-The workspace is the half-disc in front of the base,
+The workspace is the paper workspace grown by its margin,
+``units.reachable_box()`` (x in [-3.25, 3.75], y in [-2.75, 3.75] paper units):
+an axis-aligned box, so membership and projection are closed forms over arrays,
+and convex, so the straight reference between two of its points never leaves
+it. The controller projects the end of each control period onto it, so the
+whole reference stays inside.
 
-    W = { p : |p - base| <= radius,  p_y >= base_y },
+Why this set and not everything the arm can reach: inverse kinematics reaches
+the whole disc of radius 10 units about the base for bearings from -15 to 195
+degrees (scanned), but the controller keeps one elbow branch along a path, and
+below the box, near the base, strokes need the other one: a LASA Z stroke
+reaching (2.54, -3.35) drove the wrist onto its limit (3.2 mm RMS), while inside
+the box every LASA shape and circles anywhere track within 1 micron to 40
+microns RMS (tests/test_body_tracking.py). Inside the box every point has a
+posture at least 15 degrees clear of every joint limit (tests/test_body.py), and
+the farthest corner is 0.87 of the full reach, clear of the straight-arm
+singularity.
 
-with ``radius`` a fraction :data:`REACH_FRACTION` of the arm's full reach. It is
-convex, so the straight reference between two of its points never leaves it:
-the controller projects the end of each control period onto ``W`` and the whole
-reference stays inside. ``W`` is kept inside the set that inverse kinematics
-reaches with every joint 15 degrees clear of its limits (the joint limits allow
-angles from about -15 to 195 degrees about the base at every radius, scanned in
-tests/test_body_limits.py), and it holds the paper workspace plus its margin
-(``units.reachable_box()``, at most 0.873 of the reach from the base).
-
-One class serves metres (the controller) and paper units (the physics
-accessors): it only knows a centre and a radius in the caller's units.
+One class serves metres (the controller) and paper units (the accessors).
 """
 
 from __future__ import annotations
@@ -23,34 +27,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Fraction of the full reach (sum of link lengths) the workspace extends to.
-#: A straight arm is singular (the Jacobian loses rank at full reach); at 0.95
-#: the elbow and wrist stay bent by about 25 degrees in total, and the farthest
-#: corner of the paper workspace plus margin (0.873 of the reach) is inside.
-REACH_FRACTION = 0.95
-
 
 @dataclass(frozen=True)
 class Workspace:
-    """Half-disc of ``radius`` about ``base`` on the side y >= base_y (any length unit)."""
+    """Axis-aligned box ``lo <= p <= hi`` (any length unit, per axis)."""
 
-    base: np.ndarray
-    radius: float
+    lo: np.ndarray
+    hi: np.ndarray
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """Boolean mask (...,) of the points (..., 2) inside the workspace (NaN is outside)."""
-        d = np.asarray(points, float) - self.base
-        with np.errstate(invalid="ignore"):
-            return ((d**2).sum(-1) <= self.radius**2) & (d[..., 1] >= 0.0)
+        p = np.asarray(points, float)
+        return ((p >= self.lo) & (p <= self.hi)).all(axis=-1)
 
     def project(self, points: np.ndarray) -> np.ndarray:
-        """The nearest workspace points (..., 2) (Euclidean projection; identity inside).
+        """The nearest workspace points (..., 2): Euclidean projection, identity inside."""
+        return np.clip(np.asarray(points, float), self.lo, self.hi)
 
-        First onto the half-plane, then radially onto the disc: exact for a
-        half-disc whose centre lies on the cutting line.
-        """
-        d = np.array(points, float) - self.base
-        d[..., 1] = np.maximum(d[..., 1], 0.0)
-        r = np.sqrt((d**2).sum(-1, keepdims=True))
-        scale = np.minimum(1.0, self.radius / np.maximum(r, 1e-300))
-        return self.base + d * scale
+    def scaled(self, factor: float) -> Workspace:
+        """The same box in other units (``factor`` new units per old unit)."""
+        return Workspace(self.lo * factor, self.hi * factor)
