@@ -26,7 +26,8 @@ from gavagai.body.run import closed_loop
 
 
 def best_of(f, n=3):
-    return min(f() for _ in range(n))
+    """The highest of ``n`` rates: the run least disturbed by other processes."""
+    return max(f() for _ in range(n))
 
 
 def raw_steps_per_s(n=20000):
@@ -69,6 +70,7 @@ def render_fps(env, n_frames=100):
 
 def main() -> None:
     env = make_environment(20.0)
+    controlled_steps_per_s(env, 200)  # compile the controller kernel before timing
     raw = best_of(raw_steps_per_s)
     ctl = best_of(lambda: controlled_steps_per_s(env))
     print(

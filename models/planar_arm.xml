@@ -81,13 +81,15 @@
   </worldbody>
 
   <!--
-    Torque limits (N m): twice the peak torques measured on the sane workload,
-    rounded up: `gavagai run` of exp1, exp2 and exp2_beyond (seed 0, every
-    demonstration replay and every closed-loop reproduction of both learners)
-    peaked at 5.14, 3.37 and 1.86 N m (shoulder, elbow, wrist; the peaks are the
-    one-step acceleration impulses at policy-period boundaries of reproductions;
-    teacher replays alone stay under 1.3, 0.6 and 0.3). MuJoCo clamps the
-    controller's torques to these ranges.
+    Torque limits (N m), at least twice the peak torques the controller asked
+    for on the sane workload: `gavagai run` of exp1, exp2 and exp2_beyond (seed 0,
+    every demonstration replay and every closed-loop reproduction of both
+    learners) peaked at 3.45, 3.37 and 1.86 N m (shoulder, elbow, wrist), with
+    the controller's null-space posture of gavagai/body/controller.py; the peaks
+    are the one-step acceleration impulses at policy-period boundaries of
+    reproductions (before that change the shoulder peaked at 5.14, hence its 11).
+    Teacher replays alone (5 demonstrations of every task of the three specs)
+    stay under 0.80, 0.59 and 0.21. MuJoCo clamps the torques to these ranges.
   -->
   <actuator>
     <motor name="shoulder" joint="shoulder" ctrlrange="-11 11"/>

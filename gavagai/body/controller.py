@@ -21,11 +21,17 @@ the wrist onto its 160 degree limit, giving 1.6-2.9 mm RMS (W) and up to 24 mm
 RMS (a circle of radius 0.5 at (3.25, -2.25)). With ``P`` the posture settles
 nearest ``q0`` in joint angles, as inverse kinematics resets it, and the same
 runs track at 0.0003 mm and 0.04 mm RMS (tests/test_body_tracking.py).
+
+The law runs compiled (:func:`_osc_torque`, numba) at every physics step: the
+numpy version (:meth:`OperationalSpaceController.torque_reference`, kept as the
+tests' exact reference) cost 6x more per step and held the controlled physics at
+about 0.1 of raw ``mj_step`` (benchmarks/bench_body.py).
 """
 
 from __future__ import annotations
 
 import mujoco
+import numba
 import numpy as np
 
 from gavagai.body.workspace import Workspace
@@ -75,13 +81,28 @@ class OperationalSpaceController:
         self.kd = 2.0 * np.sqrt(self.kp) if kd is None else float(kd)
         self.kn, self.dn = float(kn), float(dn)
         self.workspace = workspace
+        if n_arm != 3:
+            raise ValueError("the compiled control law is written for the 3-link arm")
+        self._gains = np.array([self.kp, self.kd, self.kn, self.dn])
+        planar = (model.jnt_type[:3] == mujoco.mjtJoint.mjJNT_HINGE).all() and np.allclose(
+            model.jnt_axis[:3], [0.0, 0.0, 1.0]
+        )
+        if not planar or model.jnt_dofadr[2] != 2:
+            raise ValueError("the compiled control law is written for a planar 3-hinge arm")
+        # Where each entry of the arm's 3x3 block sits in MuJoCo's sparse
+        # lower-triangular M (rows M_rowadr, columns M_colind).
+        self._midx = np.zeros((3, 3), dtype=np.int64)
+        for i in range(3):
+            for k in range(model.M_rownnz[i]):
+                adr = model.M_rowadr[i] + k
+                j = model.M_colind[adr]
+                self._midx[i, j] = self._midx[j, i] = adr
         self.period = float(period)
         nv = model.nv
         self._jacp = np.zeros((3, nv))
         self._jdot = np.zeros((3, nv))
-        self._minv_jt = np.zeros((2, nv))
-        self._u = np.zeros(nv)
-        self._mu = np.zeros(nv)
+        self._tau = np.zeros(n_arm)
+        self._v = np.zeros(2)
         self._zero2 = np.zeros(2)
         self._impulse_pending = False
         self.last_reference = (np.zeros(2), np.zeros(2))
@@ -91,6 +112,7 @@ class OperationalSpaceController:
         self.x_k = np.zeros(2)
         self.v = np.zeros(2)
         self.t_k = 0.0
+        self._hold = self.period + 0.5 * model.opt.timestep
         self._a_impulse = np.zeros(2)
         self._v_before = self.v
         self.last_velocity = np.zeros(2)
@@ -101,6 +123,7 @@ class OperationalSpaceController:
         self.x_k = data.site_xpos[self.site_id, :2].copy()
         self.v = np.zeros(2)
         self.t_k = data.time
+        self._hold = self.period + 0.5 * self.model.opt.timestep
         self._a_impulse = np.zeros(2)
         self._impulse_pending = False
         self._v_before = self.v
@@ -115,6 +138,8 @@ class OperationalSpaceController:
         velocity = np.asarray(velocity, float)
         self.x_k = self._held(data.time)
         self.t_k = data.time
+        # A command is held for one period (half a step of slack for rounding).
+        self._hold = self.period + 0.5 * self.model.opt.timestep
         ws = self.workspace
         if ws is not None:
             end = self.x_k + velocity * self.period
@@ -130,7 +155,7 @@ class OperationalSpaceController:
     def _held(self, time: float) -> np.ndarray:
         """Reference position at ``time``; it stops at the end of the period."""
         dt = time - self.t_k
-        if dt > self.period + 0.5 * self.model.opt.timestep:
+        if dt > self._hold:
             dt = self.period
         return self.x_k + self.v * dt
 
@@ -140,14 +165,17 @@ class OperationalSpaceController:
         A command is held for one period; without a new one the reference
         stops where the period ended, so it never runs out of the workspace.
         """
-        if time - self.t_k > self.period + 0.5 * self.model.opt.timestep:
+        if time - self.t_k > self._hold:
             return self.x_k + self.v * self.period, self._zero2
         return self.x_k + self.v * (time - self.t_k), self.v
 
     # -- control law -------------------------------------------------------
     def torque(self, data: mujoco.MjData) -> np.ndarray:
-        """Joint torques for the current (mj_step1-fresh) state."""
-        m, n = self.model, self.n
+        """Joint torques (3,) for the current (mj_step1-fresh) state.
+
+        The returned array and :attr:`last_velocity` are buffers that the next
+        call overwrites: copy them to keep them.
+        """
         x_ref, v_ref = self.reference(data.time)
         a_ref = self._a_impulse
         if self._impulse_pending:
@@ -159,6 +187,34 @@ class OperationalSpaceController:
             self._a_impulse = self._zero2
         self.last_reference = (x_ref, v_ref)
 
+        tau, v = self._tau, self._v
+        _osc_torque(
+            data.M,
+            self._midx,
+            data.xanchor,
+            data.site_xpos[self.site_id],
+            data.qpos,
+            data.qvel,
+            x_ref,
+            v_ref,
+            a_ref,
+            self.rest,
+            self._gains,
+            data.qfrc_bias,
+            data.qfrc_passive,
+            tau,
+            v,
+        )
+        self.last_velocity = v  # buffers, overwritten by the next call
+        return tau
+
+    def torque_reference(self, data: mujoco.MjData, x_ref, v_ref, a_ref) -> np.ndarray:
+        """The control law in numpy, through MuJoCo's own M^-1 and M products.
+
+        The exact reference for the compiled :func:`_osc_torque` (tests compare
+        them); not used in the loop.
+        """
+        m, n = self.model, self.n
         mujoco.mj_jacSite(m, data, self._jacp, None, self.site_id)
         mujoco.mj_jacDot(m, data, self._jdot, None, data.site_xpos[self.site_id], self._body)
         jac = self._jacp[:2]
@@ -166,10 +222,9 @@ class OperationalSpaceController:
         qd = data.qvel[:n]
         x = data.site_xpos[self.site_id, :2]
         v = J @ qd
-        self.last_velocity = v
-        # M^-1 J^T through MuJoCo's factorisation: no explicit inverse.
-        mujoco.mj_solveM(m, data, self._minv_jt, jac)
-        Lambda = _inv_sym2(self._minv_jt[:, :n] @ J.T)
+        minv_jt = np.zeros((2, m.nv))
+        mujoco.mj_solveM(m, data, minv_jt, jac)
+        Lambda = _inv_sym2(minv_jt[:, :n] @ J.T)
         jdot_qd = self._jdot[:2, :n] @ qd
         F = Lambda @ (a_ref + self.kp * (x_ref - x) + self.kd * (v_ref - v) - jdot_qd)
         # Posture error projected on the kinematic null space in the joint (not
@@ -177,11 +232,117 @@ class OperationalSpaceController:
         # plain joint angles, the one inverse kinematics resets to.
         dq = self.rest - data.qpos[:n]
         dq = dq - J.T @ (_inv_sym2(J @ J.T) @ (J @ dq))
-        u = self._u
+        u = np.zeros(m.nv)
         u[:n] = self.kn * dq - self.dn * qd
-        mujoco.mj_mulM(m, data, self._mu, u)
-        tau_null = self._mu[:n] - J.T @ (Lambda @ (J @ u[:n]))
+        mu = np.zeros(m.nv)
+        mujoco.mj_mulM(m, data, mu, u)
+        tau_null = mu[:n] - J.T @ (Lambda @ (J @ u[:n]))
         return J.T @ F + tau_null + data.qfrc_bias[:n] - data.qfrc_passive[:n]
+
+
+@numba.njit(cache=True)
+def _inv2_nb(a: float, b: float, d: float, eps: float = 1e-10):
+    """Entries (a, b, d) of the inverse of [[a, b], [b, d]]; pinv near singular (as _inv_sym2)."""
+    det = a * d - b * b
+    if det < eps * max(a * d, 1e-30):
+        P = np.linalg.pinv(np.array([[a, b], [b, d]]), rcond=1e-6)
+        return P[0, 0], P[0, 1], P[1, 1]
+    return d / det, -b / det, a / det
+
+
+@numba.njit(cache=True)
+def _chol_solve3(M, J):
+    """M[:3, :3]^-1 J^T (3, 2) by Cholesky: M's arm block is symmetric positive definite."""
+    L = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(i + 1):
+            acc = M[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = np.sqrt(acc) if i == j else acc / L[j, j]
+    X = np.zeros((3, 2))
+    for c in range(2):
+        y = np.zeros(3)
+        for i in range(3):
+            acc = J[c, i]
+            for k in range(i):
+                acc -= L[i, k] * y[k]
+            y[i] = acc / L[i, i]
+        for i in range(2, -1, -1):
+            acc = y[i]
+            for k in range(i + 1, 3):
+                acc -= L[k, i] * X[k, c]
+            X[i, c] = acc / L[i, i]
+    return X
+
+
+@numba.njit(cache=True)
+def _osc_torque(
+    Msp, midx, xanchor, xsite, qpos, qvel, x_ref, v_ref, a_ref, rest, gains, bias, passive, tau, v
+):
+    """The control law of the module docstring for the 3 arm dofs, compiled.
+
+    Planar arm (hinges about z, checked at construction): the Jacobian column of
+    joint i is z x (x - p_i) with p_i its anchor, and its time derivative
+    z x (xdot - p_i dot), as mj_jacSite and mj_jacDot compute them. The arm's
+    block of M (read from MuJoCo's sparse M) is separate from the puck's, so
+    M^-1 J^T is solved on the 3x3 block (Cholesky). Loops, not BLAS: for 2x3
+    matrices the library calls cost more than the arithmetic. Writes the
+    torques into ``tau`` (3,) and the hand velocity J qd into ``v`` (2,).
+    """
+    n = 3
+    kp, kd, kn, dn = gains[0], gains[1], gains[2], gains[3]
+    qd = qvel[:n]
+    J = np.empty((2, n))
+    M = np.empty((n, n))
+    for i in range(n):
+        J[0, i] = -(xsite[1] - xanchor[i, 1])
+        J[1, i] = xsite[0] - xanchor[i, 0]
+        for j in range(n):
+            M[i, j] = Msp[midx[i, j]]
+    v[0] = J[0, 0] * qd[0] + J[0, 1] * qd[1] + J[0, 2] * qd[2]
+    v[1] = J[1, 0] * qd[0] + J[1, 1] * qd[1] + J[1, 2] * qd[2]
+    # Jdot qd = sum_i qd_i z x (v - p_i dot), p_i dot = sum_{j<i} qd_j z x (p_i - p_j).
+    jdq0 = 0.0
+    jdq1 = 0.0
+    for i in range(n):
+        pd0 = 0.0
+        pd1 = 0.0
+        for j in range(i):
+            pd0 -= qd[j] * (xanchor[i, 1] - xanchor[j, 1])
+            pd1 += qd[j] * (xanchor[i, 0] - xanchor[j, 0])
+        jdq0 -= qd[i] * (v[1] - pd1)
+        jdq1 += qd[i] * (v[0] - pd0)
+    minv_jt = _chol_solve3(M, J)  # (3, 2) = M^-1 J^T
+    A = np.zeros((2, 2))
+    B = np.zeros((2, 2))
+    for r in range(2):
+        for c in range(2):
+            for i in range(n):
+                A[r, c] += J[r, i] * minv_jt[i, c]
+                B[r, c] += J[r, i] * J[c, i]
+    la, lb, ld = _inv2_nb(A[0, 0], A[0, 1], A[1, 1])
+    e0 = a_ref[0] + kp * (x_ref[0] - xsite[0]) + kd * (v_ref[0] - v[0]) - jdq0
+    e1 = a_ref[1] + kp * (x_ref[1] - xsite[1]) + kd * (v_ref[1] - v[1]) - jdq1
+    F0, F1 = la * e0 + lb * e1, lb * e0 + ld * e1
+    # Null space: joint-metric projection of the posture error (see torque_reference).
+    dq = rest - qpos[:n]
+    ia, ib, id_ = _inv2_nb(B[0, 0], B[0, 1], B[1, 1])
+    w0 = J[0, 0] * dq[0] + J[0, 1] * dq[1] + J[0, 2] * dq[2]
+    w1 = J[1, 0] * dq[0] + J[1, 1] * dq[1] + J[1, 2] * dq[2]
+    y0, y1 = ia * w0 + ib * w1, ib * w0 + id_ * w1
+    u = np.empty(n)
+    for i in range(n):
+        u[i] = kn * (dq[i] - (J[0, i] * y0 + J[1, i] * y1)) - dn * qd[i]
+    mu = np.zeros(n)
+    for r in range(n):
+        for c in range(n):
+            mu[r] += M[r, c] * u[c]
+    ju0 = J[0, 0] * u[0] + J[0, 1] * u[1] + J[0, 2] * u[2]
+    ju1 = J[1, 0] * u[0] + J[1, 1] * u[1] + J[1, 2] * u[2]
+    g0, g1 = la * ju0 + lb * ju1, lb * ju0 + ld * ju1
+    for i in range(n):
+        tau[i] = J[0, i] * (F0 - g0) + J[1, i] * (F1 - g1) + mu[i] + bias[i] - passive[i]
 
 
 def _inv_sym2(A: np.ndarray, eps: float = 1e-10) -> np.ndarray:
