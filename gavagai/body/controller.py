@@ -84,6 +84,7 @@ class OperationalSpaceController:
         if n_arm != 3:
             raise ValueError("the compiled control law is written for the 3-link arm")
         self._gains = np.array([self.kp, self.kd, self.kn, self.dn])
+        self._data = None
         planar = (model.jnt_type[:3] == mujoco.mjtJoint.mjJNT_HINGE).all() and np.allclose(
             model.jnt_axis[:3], [0.0, 0.0, 1.0]
         )
@@ -187,26 +188,26 @@ class OperationalSpaceController:
             self._a_impulse = self._zero2
         self.last_reference = (x_ref, v_ref)
 
+        if data is not self._data:
+            self._bind(data)
         tau, v = self._tau, self._v
-        _osc_torque(
+        _osc_torque(*self._views_in, x_ref, v_ref, a_ref, self.rest, self._gains, *self._views_tail)
+        self.last_velocity = v  # buffers, overwritten by the next call
+        return tau
+
+    def _bind(self, data: mujoco.MjData) -> None:
+        """Keep views of ``data``'s arrays: each attribute access builds a new
+        numpy view (about 0.2 us), and the buffers never move."""
+        self._data = data
+        self._views_in = (
             data.M,
             self._midx,
             data.xanchor,
             data.site_xpos[self.site_id],
             data.qpos,
             data.qvel,
-            x_ref,
-            v_ref,
-            a_ref,
-            self.rest,
-            self._gains,
-            data.qfrc_bias,
-            data.qfrc_passive,
-            tau,
-            v,
         )
-        self.last_velocity = v  # buffers, overwritten by the next call
-        return tau
+        self._views_tail = (data.qfrc_bias, data.qfrc_passive, self._tau, self._v)
 
     def torque_reference(self, data: mujoco.MjData, x_ref, v_ref, a_ref) -> np.ndarray:
         """The control law in numpy, through MuJoCo's own M^-1 and M products.

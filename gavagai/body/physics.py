@@ -206,17 +206,19 @@ class Physics(dm_mujoco.Physics):
     def step(self, nstep: int = 1) -> None:
         m, d, ctrl = self.model.ptr, self.data.ptr, self.controller
         track, qlog = self.tracking_log, self.qpos_log
+        # Views made once: each MjData attribute access builds a new array view.
+        u, x, qpos = d.ctrl, d.site_xpos[self._site], d.qpos
+        step1, step2, torque = mujoco.mj_step1, mujoco.mj_step2, ctrl.torque
         with self.check_invalid_state():
             for _ in range(nstep):
                 # Invariant: d holds mj_step1 results for the current state.
-                d.ctrl[:3] = ctrl.torque(d)
+                u[:3] = torque(d)
                 if track is not None:
                     x_ref, v_ref = ctrl.last_reference
-                    x = d.site_xpos[self._site]
                     track.append(
                         (d.time, x[0], x[1], x_ref[0], x_ref[1], *ctrl.last_velocity, *v_ref)
                     )
                 if qlog is not None:
-                    qlog.append(d.qpos.copy())
-                mujoco.mj_step2(m, d)
-                mujoco.mj_step1(m, d)
+                    qlog.append(qpos.copy())
+                step2(m, d)
+                step1(m, d)
