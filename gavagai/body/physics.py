@@ -55,8 +55,8 @@ REST_POSTURE = np.deg2rad([45.0, 75.0, 60.0])
 #: this are scaled down to it, keeping their direction. The teacher's hand never
 #: exceeds ``teacher.responses.SPEED_CAP`` = 1.9 units/s, so policies learnt
 #: from it ask for less; the limit leaves 2.6x that for closed-loop corrections.
-#: At this speed, reversing direction in one 20 Hz period stays within the
-#: motors' torque range (models/planar_arm.xml) except for the one-step impulse.
+#: A full-speed reversal between two periods saturates the motors for the one
+#: step of its acceleration impulse (tests/test_body_limits.py) and is still tracked.
 MAX_SPEED = 5.0
 
 

@@ -12,8 +12,9 @@ the whole disc of radius 10 units about the base for bearings from -15 to 195
 degrees (scanned), but the controller keeps one elbow branch along a path, and
 below the box, near the base, strokes need the other one: a LASA Z stroke
 reaching (2.54, -3.35) drove the wrist onto its limit (3.2 mm RMS), while inside
-the box every LASA shape and circles anywhere track within 1 micron to 40
-microns RMS (tests/test_body_tracking.py). Inside the box every point has a
+the box every LASA shape (placed in its lower corners and near the base, at
+nominal speeds 0.5 and 1.5) tracks within 0.08 mm RMS and circles anywhere
+within 0.04 mm (tests/test_body_tracking.py). Inside the box every point has a
 posture at least 15 degrees clear of every joint limit (tests/test_body.py), and
 the farthest corner is 0.87 of the full reach, clear of the straight-arm
 singularity.
