@@ -20,17 +20,18 @@ import numpy as np
 
 # isort: on
 from gavagai.body.env import make_environment
-from gavagai.body.physics import MODEL_PATH
+from gavagai.body.physics import model_xml
 from gavagai.body.render import VideoSettings, render_frames
 from gavagai.body.run import closed_loop
 
 
 def best_of(f, n=3):
-    return min(f() for _ in range(n))
+    """The highest of ``n`` rates: the run least disturbed by other processes."""
+    return max(f() for _ in range(n))
 
 
 def raw_steps_per_s(n=20000):
-    m = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    m = mujoco.MjModel.from_xml_string(model_xml())
     d = mujoco.MjData(m)
     t = time.perf_counter()
     for _ in range(n):
@@ -69,6 +70,7 @@ def render_fps(env, n_frames=100):
 
 def main() -> None:
     env = make_environment(20.0)
+    controlled_steps_per_s(env, 200)  # compile the controller kernel before timing
     raw = best_of(raw_steps_per_s)
     ctl = best_of(lambda: controlled_steps_per_s(env))
     print(
