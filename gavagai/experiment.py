@@ -148,32 +148,42 @@ def _mean(values: list) -> float | None:
     return float(np.mean(values)) if len(values) else None
 
 
+def _judge(spec, task, ep: Episode, demos, run: BodyRun) -> dict:
+    """Task success of one reproduction, judged in the task's true framing."""
+    from gavagai.evaluation import metrics
+    from gavagai.perception.framings import get_framing
+
+    f = get_framing(task.framing)
+    same_task = [d for d in demos if d.task == ep.task]
+    framed_demos = [f.states(d.perceived["hand"], d.object, d.start)[:, :2] for d in same_task]
+    return metrics.reproduction_success(
+        task.response,
+        ep.start,
+        ep.object,
+        run.hand,
+        run.object,
+        demos=framed_demos,
+        framed_hand=f.states(run.hand, ep.object, ep.start)[:, :2],
+        rate_hz=spec.control_rate_hz,
+        task=ep.task,
+    )
+
+
 def reproduce_tests(
     spec, demos, tests, result: LearnerResult, env, progress=None
 ) -> list[Reproduction]:
     """Closed-loop reproduction of every test context, judged against its true task."""
     from gavagai.evaluation import metrics
-    from gavagai.perception.framings import get_framing
     from gavagai.reproduction.reproduce import reproduce
 
     out = []
     for ep, g in zip(tests, result.selected, strict=True):
         run = reproduce(result.learner, int(g), ep.start, ep.object, env)
         task = spec.task(ep.task)
-        f = get_framing(task.framing)
-        same_task = [d for d in demos if d.task == ep.task]
-        framed_demos = [f.states(d.perceived["hand"], d.object, d.start)[:, :2] for d in same_task]
-        success = metrics.reproduction_success(
-            task.response,
-            ep.start,
-            ep.object,
-            run.hand,
-            run.object,
-            demos=framed_demos,
-            framed_hand=f.states(run.hand, ep.object, ep.start)[:, :2],
-            rate_hz=spec.control_rate_hz,
-            task=ep.task,
-        )
+        if run.failure is not None:
+            success = metrics.body_failure(ep.task, task.response.kind, run.failure)
+        else:
+            success = _judge(spec, task, ep, demos, run)
         out.append(Reproduction(ep, int(g), run, success))
         if progress is not None:
             progress.update(1)
@@ -291,14 +301,13 @@ def _learn_and_reproduce(spec, data: Collected, params: dict[str, dict], timing:
 
 def _write(work, spec, data: Collected, results, reps, timing, video, bar) -> dict:
     from gavagai.evaluation import report as report_mod
-    from gavagai.evaluation.tracking import tracking_report
     from gavagai.teacher.dataset import save_dataset
 
     save_dataset(data.demos + data.tests, work / "dataset")
     t3 = time.perf_counter()
     evals = {n: evaluate_learner(spec, data.demos, data.tests, r) for n, r in results.items()}
     report = report_mod.build_report(
-        spec, data.demos, data.tests, results, evals, reps, tracking_report(data.replays)
+        spec, data.demos, data.tests, results, evals, reps, data.replays
     )
     report["figures"] = report_mod.write_figures(
         work / "figures", spec, data.demos, data.tests, results, reps

@@ -106,8 +106,7 @@ def test_help_explains_format(capsys):
         (["--rate", "0"], "--rate"),
         (["--rate", "-5"], "--rate"),
         (["--rate", "nan"], "--rate"),
-        (["--rate", "3"], "--rate"),  # does not divide the 500 Hz physics rate
-        (["--rate", "1000"], "--rate"),
+        (["--rate", "1001"], "--rate"),
         (["--fps", "0"], "--fps"),
         (["--fps", "100000"], "--fps"),
         (["--width", "0"], "--width"),
@@ -127,7 +126,7 @@ def test_bad_flags_exit_2_name_the_flag(tmp_path, good, capsys, flags, field):
     assert sorted(tmp_path.iterdir()) == before
 
 
-@pytest.mark.parametrize("rate", ["1", "500"])
+@pytest.mark.parametrize("rate", ["1", "30", "1000"])
 def test_extreme_valid_rates_replay(tmp_path, good, capsys, rate):
     report = tmp_path / "r.json"
     assert main(["replay", str(good), "--rate", rate, "--report", str(report)]) == 0

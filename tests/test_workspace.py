@@ -100,16 +100,16 @@ def test_the_experiments_load():
         assert load_spec(ROOT / "experiments" / f"{name}.toml").tasks
 
 
-@pytest.mark.parametrize("rate", [1000, 30, 0.5])
-def test_control_rates_the_body_cannot_run_are_refused(tmp_path, rate):
+@pytest.mark.parametrize("rate", [1001, 0.5, 0])
+def test_control_rates_outside_the_documented_range_are_refused(tmp_path, rate):
     path = write(tmp_path, f"control_rate_hz = {rate}\n" + BASE)
     with pytest.raises(InputError) as err:
         load_spec(path)
     assert err.value.field == "control_rate_hz"
 
 
-@pytest.mark.parametrize("rate", [1, 500])
-def test_control_rates_at_the_bounds_load(tmp_path, rate):
+@pytest.mark.parametrize("rate", [1, 30, 500, 1000])
+def test_control_rates_in_the_documented_range_load(tmp_path, rate):
     assert load_spec(write(tmp_path, f"control_rate_hz = {rate}\n" + BASE)).control_rate_hz == rate
 
 

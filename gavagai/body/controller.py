@@ -57,7 +57,7 @@ class OperationalSpaceController:
         Control period (s): how long one command is held.
     """
 
-    def __init__(
+    def __init__(  # noqa: PLR0913 (controller gains)
         self,
         model: mujoco.MjModel,
         site: str = "hand",
@@ -278,7 +278,7 @@ def _chol_solve3(M, J):
 
 
 @numba.njit(cache=True)
-def _osc_torque(
+def _osc_torque(  # noqa: PLR0913 (numba kernel)
     Msp, midx, xanchor, xsite, qpos, qvel, x_ref, v_ref, a_ref, rest, gains, bias, passive, tau, v
 ):
     """The control law of the module docstring for the 3 arm dofs, compiled.

@@ -20,15 +20,13 @@ def finite(value: float, flag: str, *, lo: float, hi: float) -> float:
     return value
 
 
-def control_rate(rate: float, physics_rate: float, flag: str = "--rate") -> float:
-    """A policy rate must divide the physics rate (500 Hz: 1, 2, 4, 5, ..., 250, 500)."""
-    finite(rate, flag, lo=1.0, hi=physics_rate)
-    ratio = physics_rate / rate
-    if abs(ratio - round(ratio)) > 1e-9:
-        raise InputError(
-            None, flag, f"{rate:g} Hz does not divide the physics rate {physics_rate:g} Hz"
-        )
-    return rate
+#: Policy rates accepted (Hz): the spec's documented range.
+CONTROL_RATE = (1.0, 1000.0)
+
+
+def control_rate(rate: float, flag: str = "--rate") -> float:
+    """A policy rate in the documented range (the body fits whole physics steps in it)."""
+    return finite(rate, flag, lo=CONTROL_RATE[0], hi=CONTROL_RATE[1])
 
 
 def video_settings(width: int, height: int, fps: int) -> None:

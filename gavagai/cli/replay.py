@@ -39,7 +39,7 @@ def register(sub) -> None:
         help="object position in paper units (default: %(default)s, out of the way)",
     )
     r.add_argument(
-        "--rate", type=float, default=20.0, help="policy rate in Hz, a divisor of 500 (default 20)"
+        "--rate", type=float, default=20.0, help="policy rate in Hz, 1-1000 (default 20)"
     )
     lo, hi = flags.VIDEO_SIZE
     r.add_argument("--width", type=int, default=480, help=f"even, {lo}-{hi} (default 480)")
@@ -60,7 +60,7 @@ def _check_flags(args) -> Path | None:
 def _check_reach(env, path: Path, xy, obj) -> None:
     import numpy as np
 
-    bad = np.flatnonzero(~np.array([env.physics.reachable(p) for p in xy]))  # MERGE: reachable_mask
+    bad = np.flatnonzero(~env.physics.reachable_mask(xy))
     if len(bad):
         i = int(bad[0])
         raise InputError(
@@ -83,9 +83,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     md_path = _check_flags(args)
     t, xy = load_path(args.path)
-    env = make_environment()
-    flags.control_rate(args.rate, 1.0 / env.physics.model.opt.timestep)
-    env = make_environment(args.rate)
+    env = make_environment(flags.control_rate(args.rate))
     _check_reach(env, args.path, xy, args.object)
     run = replay(t, xy, args.object, env=env)
     report = tracking_report({args.path.name: run})

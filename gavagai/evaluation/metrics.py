@@ -668,6 +668,21 @@ def reproduction_success(  # noqa: PLR0913 (keyword-only)
     )
 
 
+def body_failure(task: str, kind: str, reason: str) -> dict:
+    """The result of a reproduction the body stopped (a non-finite command, MuJoCo):
+    unsuccessful, with the reason, in the shape of :func:`reproduction_success`."""
+    return {
+        "task": task,
+        "kind": kind,
+        "success": False,
+        "checks": {"body": False},
+        "failed": ["body"],
+        "metrics": {},
+        "thresholds": {},
+        "body_failure": reason,
+    }
+
+
 def success_table(results: Sequence[dict]) -> dict:
     """Success per task over many reproductions, and over all of them.
 

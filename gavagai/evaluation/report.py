@@ -66,9 +66,11 @@ def _reproduction_summary(reps, result, group_tasks) -> dict:
 SCHEMA_VERSION = 2
 
 
-def build_report(spec, demos, tests, results, evals, reps, tracking_replay) -> dict:
+def build_report(spec, demos, tests, results, evals, reps, replays) -> dict:
     """``report.json``: the run, then one section per learner (same demonstrations)."""
     from gavagai.evaluation.tracking import tracking_report
+
+    tracking_replay = tracking_report(replays)
 
     report = {
         "schema_version": SCHEMA_VERSION,
@@ -78,6 +80,7 @@ def build_report(spec, demos, tests, results, evals, reps, tracking_replay) -> d
         "n_demonstrations": len(demos),
         "n_tests": len(tests),
         "candidate_framings": list(spec.framings),
+        "replay_mujoco_warnings": int(sum(r.warnings for r in replays.values())),
         "tracking": {
             "replay_rms_mm": tracking_replay["overall"].get("position_rms_mm"),
             "replay_max_mm": tracking_replay["overall"].get("position_max_mm"),
@@ -89,7 +92,7 @@ def build_report(spec, demos, tests, results, evals, reps, tracking_replay) -> d
                 evals[name],
                 reps[name],
                 demos,
-                tracking_report({r.test.id: r.run for r in reps[name]}),
+                tracking_report({r.test.id: r.run for r in reps[name] if r.run.failure is None}),
             )
             for name, res in results.items()
         },
@@ -107,6 +110,10 @@ def _learner_section(result, ev: dict, reps, demos, tracking: dict) -> dict:
         "selection_per_task": ev["selection_per_task"],
         "groups": _groups(result, demos),
         "reproduction": _reproduction_summary(reps, result, ev["group_tasks"]),
+        "body": {
+            "failures": {r.test.id: r.run.failure for r in reps if r.run.failure is not None},
+            "mujoco_warnings": int(sum(r.run.warnings for r in reps)),
+        },
         "tracking": {
             "reproduction_rms_mm": tracking["overall"].get("position_rms_mm"),
             "reproduction_max_mm": tracking["overall"].get("position_max_mm"),
@@ -262,6 +269,8 @@ def _runs_markdown(name: str, runs: list[dict]) -> list[str]:
         ms = ", ".join(f"{k}={v:.3g}" for k, v in list(m.items())[:5])
         if r.get("failed"):
             ms += "; failed: " + ", ".join(r["failed"])
+        if r.get("body_failure"):
+            ms += f" ({r['body_failure']})"
         lines.append(
             f"| {r['test']} | {r['task']} | {r['group']} ({r['group_task']}) | "
             f"{r['framing']} | {_fmt(bool(r['success']))} | {ms} |"

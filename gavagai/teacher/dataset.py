@@ -269,13 +269,6 @@ def _record(folder: Path, mpath: Path, rec, i: int, reachable) -> Episode:
     return ep
 
 
-def _reachable_fn():
-    from gavagai.body.physics import Physics
-
-    physics = Physics.load()
-    return lambda xy: np.array([physics.reachable(p) for p in xy])  # MERGE: reachable_mask
-
-
 def load_dataset(folder: str | Path) -> list[Episode]:
     """Read and check a whole dataset folder; every problem names the file and field.
 
@@ -283,7 +276,8 @@ def load_dataset(folder: str | Path) -> list[Episode]:
     """
     folder = Path(folder)
     mpath, records = _read_manifest(folder)
-    reachable = _reachable_fn()
+    from gavagai.teacher.workspace import reachable
+
     episodes = [_record(folder, mpath, rec, i, reachable) for i, rec in enumerate(records)]
     seen: dict[str, int] = {}
     for i, ep in enumerate(episodes):

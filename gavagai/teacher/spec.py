@@ -579,16 +579,9 @@ def _show(value: Any) -> str:
 
 
 def _control_rate(p: _Parser, data: dict) -> float:
-    from gavagai.teacher.workspace import control_rates
-
-    rate = p.number(data.get("control_rate_hz", 20.0), "control_rate_hz", lo=1.0, hi=1000.0)
-    if rate not in control_rates():
-        raise p.fail(
-            "control_rate_hz",
-            f"must divide the body's physics rate {max(control_rates()):g} Hz into whole "
-            f"steps: one of {', '.join(f'{r:g}' for r in control_rates())}; got {rate:g}",
-        )
-    return rate
+    """Any rate in [1, 1000] Hz: the body fits whole physics steps into each period
+    (``gavagai.body.env.make_environment``)."""
+    return p.number(data.get("control_rate_hz", 20.0), "control_rate_hz", lo=1.0, hi=1000.0)
 
 
 def _framings(p: _Parser, raw) -> tuple[str, ...]:

@@ -8,126 +8,45 @@ every grid point, the response's nominal figure grown by the teacher's variation
 bounds (``responses.py``): size +-8 %, rotation 4 standard deviations (8 degrees),
 out-of-round wobble 4 standard deviations, the slow drift's largest excursion and
 the approach's sideways bow (4 standard deviations). Reachability is the body's
-own closed form (:func:`gavagai.body.kinematics.inverse`, joints at least 15
-degrees from their limits), evaluated over arrays of points.
+own workspace (:func:`reachable`).
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
-from gavagai.body import kinematics, units
+from gavagai.body import units
 from gavagai.errors import InputError
 
 __all__ = [
     "check_tasks_reachable",
-    "control_rates",
     "reach_description",
     "reachable",
     "region_points",
     "response_points",
 ]
 
-_MODEL = Path(__file__).resolve().parents[2] / "models" / "planar_arm.xml"
 
+def reachable(points: np.ndarray) -> np.ndarray:
+    """Whether the body can place and command the hand at each point (paper units, (N, 2)).
 
-@lru_cache(maxsize=1)
-def _model():
-    """The body's model (plain ``mujoco``: a spec check should not start dm_control, ~1 s)."""
-    import mujoco
-
-    return mujoco.MjModel.from_xml_path(str(_MODEL))
-
-
-@lru_cache(maxsize=1)
-def control_rates() -> tuple[float, ...]:
-    """Control rates (Hz) the body can run: whole divisors of its physics rate.
-
-    ``gavagai.body.env.make_environment`` steps the physics a whole number of times
-    per control period, so 1000 Hz (above the 500 Hz physics) or 30 Hz cannot run.
+    The body's workspace (:func:`gavagai.body.units.reachable_box`): the paper's
+    workspace plus margin, all of it reached by inverse kinematics with every joint
+    at least 15 degrees from its limits (tests/test_body.py), and the box every
+    command is projected onto. Outside it the body refuses a start and clips a
+    figure, so the loader refuses it too.
     """
-    physics_hz = round(1.0 / _model().opt.timestep)
-    return tuple(float(r) for r in range(1, physics_hz + 1) if physics_hz % r == 0)
-
-
-@lru_cache(maxsize=1)
-def _geometry() -> kinematics.ArmGeometry:
-    """The arm's geometry, read from the body's model as ``Physics.load`` reads it."""
-    m = _model()
-    return kinematics.ArmGeometry(
-        base=m.body("base").pos[:2].copy(),
-        lengths=np.array([m.body("link2").pos[0], m.body("link3").pos[0], m.body("hand").pos[0]]),
-        lower=m.jnt_range[:3, 0].copy(),
-        upper=m.jnt_range[:3, 1].copy(),
-    )
-
-
-def reachable(points: np.ndarray, *, min_margin: float = np.deg2rad(15.0)) -> np.ndarray:
-    """Whether the arm reaches each point (paper units, shape (N, 2)) clear of its limits.
-
-    The closed form of :func:`gavagai.body.kinematics.inverse` over arrays: sweep the
-    last link's orientation, solve the 2-link problem for both elbow signs and accept
-    if any solution keeps every joint ``min_margin`` from its limits. A coarse sweep
-    (24 orientations) accepts most points; the rest get 360. Both are subsets of the
-    body's own 1440, so a point accepted here is one :meth:`Physics.place` reaches
-    (on 600 random points the answers equal ``kinematics.inverse``'s).
-    """
-    pts = units.to_metres(np.asarray(points, float).reshape(-1, 2))
-    geom = _geometry()
-    # Beyond the stretched arm nothing is reachable: no sweep needed.
-    out = np.isfinite(pts).all(1)
-    out[out] = np.linalg.norm(pts[out] - geom.base, axis=1) <= geom.lengths.sum()
-    todo = np.flatnonzero(out)
-    out[todo] = _reachable_sweep(pts[todo], 24, min_margin)
-    todo = todo[~out[todo]]
-    out[todo] = _reachable_sweep(pts[todo], 360, min_margin)
-    return out
-
-
-def _reachable_sweep(pts: np.ndarray, n_phi: int, min_margin: float) -> np.ndarray:
-    """:func:`reachable` for metre points with ``n_phi`` orientations, in chunks."""
-    geom = _geometry()
-    out = np.zeros(len(pts), bool)
-    if not len(pts):
-        return out
-    l1, l2, l3 = geom.lengths
-    phi = np.linspace(-np.pi, np.pi, n_phi, endpoint=False)
-    tip = l3 * np.stack([np.cos(phi), np.sin(phi)], 1)
-    lo, hi = geom.lower + min_margin, geom.upper - min_margin
-    for chunk in np.array_split(np.arange(len(pts)), max(1, len(pts) * n_phi // 100_000)):
-        w = pts[chunk, None, :] - geom.base - tip[None]  # (n, K, 2)
-        c2 = ((w**2).sum(-1) - l1**2 - l2**2) / (2 * l1 * l2)
-        ok = np.abs(c2) <= 1.0
-        c2 = np.clip(c2, -1.0, 1.0)
-        hit = np.zeros(c2.shape, bool)
-        for sign in (1.0, -1.0):
-            q2 = sign * np.arccos(c2)
-            q1 = np.arctan2(w[..., 1], w[..., 0]) - np.arctan2(
-                l2 * np.sin(q2), l1 + l2 * np.cos(q2)
-            )
-            q3 = kinematics._wrap(phi[None] - q1 - q2)
-            q1 = kinematics._wrap(q1)
-            good23 = (q2 >= lo[1]) & (q2 <= hi[1]) & (q3 >= lo[2]) & (q3 <= hi[2])
-            for shift in (0.0, 2 * np.pi, -2 * np.pi):
-                q1s = q1 + shift
-                hit |= good23 & (q1s >= lo[0]) & (q1s <= hi[0])
-        out[chunk] = (hit & ok).any(1)
-    return out
+    x0, x1, y0, y1 = units.reachable_box()
+    p = np.asarray(points, float).reshape(-1, 2)
+    return (p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1)
 
 
 def reach_description() -> str:
     """The reachable range in words, for error messages."""
-    geom = _geometry()
-    base = units.to_paper(geom.base)
     x0, x1, y0, y1 = units.reachable_box()
-    return (
-        f"the arm reaches x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}] everywhere, and "
-        f"nothing farther than {units.to_paper(geom.lengths.sum()):g} units from its base "
-        f"at ({base[0]:g}, {base[1]:g})"
-    )
+    return f"the arm reaches x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}] (paper units)"
 
 
 # ------------------------------------------------------------------ the teacher's bounds
