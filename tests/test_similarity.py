@@ -244,3 +244,53 @@ def test_bad_input_raises_input_error(call, field):
     with pytest.raises(InputError) as err:
         call()
     assert err.value.field == field
+
+
+# --------------------------------------------------------------------------------
+# The numba kernel against the k-d tree reference
+# --------------------------------------------------------------------------------
+def _mixed_demos(rng, n):
+    """Random walks and circles of varied length, some that never move, in 2-D and 4-D.
+
+    The 4-D framing is (hand, hand - a per-demonstration offset), like robot+object.
+    """
+    demos = []
+    for i in range(n):
+        if i % 7 == 3:
+            demos.append((np.zeros((15, 2)), np.zeros((15, 2))))  # never moves
+        elif i % 2:
+            demos.append(random_demo(rng, int(rng.integers(3, 150))))
+        else:
+            c = rng.uniform(-1, 1, 2)
+            demos.append(circle(c, rng.uniform(0.3, 1.0), laps=rng.uniform(0.5, 2.0)))
+    offsets = rng.uniform(-1, 1, (n, 2))
+    concat = [np.hstack([d[0], d[0] - o]) for d, o in zip(demos, offsets, strict=True)]
+    flat = [[d[0] for d in demos], concat]
+    return flat, [[d[1] for d in demos]] * 2
+
+
+@pytest.mark.parametrize(("sym", "gap"), [("min", None), ("max", None), ("max", 0.3)])
+def test_kernel_matches_the_kd_tree_reference(sym, gap):
+    from gavagai.learning.similarity import similarity_tensor_reference
+
+    states, vels = _mixed_demos(np.random.default_rng(11), 23)
+    got = similarity_tensor(states, vels, sym, max_gap=gap)
+    ref = similarity_tensor_reference(states, vels, sym, max_gap=gap)
+    # Floating-point noise only: headings differ from arctan2(|cross|, dot) by ~1e-15.
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+
+
+def test_kernel_result_does_not_depend_on_the_number_of_threads():
+    states, vels = _mixed_demos(np.random.default_rng(12), 17)
+    one = similarity_tensor(states, vels, "max", workers=1)
+    every = similarity_tensor(states, vels, "max", workers=-1)
+    np.testing.assert_array_equal(one, every)
+
+
+def test_exact_ties_go_to_the_earliest_point():
+    # The point of t at the origin is exactly as far from both points of k; the
+    # earlier one moves the same way (angle 0), the later one the opposite way (pi).
+    t = (np.zeros((1, 2)), np.array([[0.0, 1.0]]))
+    k = (np.array([[-1.0, 0.0], [1.0, 0.0]]), np.array([[0.0, 1.0], [0.0, -1.0]]))
+    delta = similarity_tensor([[t[0], k[0]]], [[t[1], k[1]]], "min")
+    assert delta[0, 0, 1] == 0.0

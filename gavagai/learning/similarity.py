@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 
 from gavagai.errors import InputError
 
-__all__ = ["CHANCE_LEVEL", "directed_distance", "similarity_tensor"]
+__all__ = ["CHANCE_LEVEL", "directed_distance", "similarity_tensor", "similarity_tensor_reference"]
 
 #: Mean squared angle between two independent uniformly random directions, in rad^2.
 CHANCE_LEVEL = float(np.pi**2 / 3.0)
@@ -150,6 +150,34 @@ def directed_distance(
     return float(np.mean(_squared_angles(p_t, u_t, cKDTree(p_k), u_k, max_gap)))
 
 
+def _check_tensor_args(states, velocities, symmetrize, min_speed, max_gap) -> int:
+    """Validate the arguments of the tensor functions; return the number of demonstrations."""
+    if symmetrize not in ("min", "max"):
+        raise InputError(None, "symmetrize", f"must be 'min' or 'max', got {symmetrize!r}")
+    _check_options(min_speed, max_gap)
+    if len(states) == 0 or len(states) != len(velocities):
+        raise InputError(None, "states", "need one list of demonstrations per framing")
+    n_demos = len(states[0])
+    if n_demos == 0:
+        raise InputError(None, "states", "no demonstrations")
+    return n_demos
+
+
+def _framing_points(states, velocities, f: int, n_demos: int, min_speed: float):
+    """Moving points and unit velocities of every demonstration in framing ``f``."""
+    if len(states[f]) != n_demos or len(velocities[f]) != n_demos:
+        raise InputError(None, f"states[{f}]", f"expected {n_demos} demonstrations")
+    points, units = [], []
+    for n in range(n_demos):
+        s, v = _as_demo(states[f][n], velocities[f][n], f"states[{f}][{n}]")
+        if n > 0 and s.shape[1] != points[0].shape[1]:
+            raise InputError(None, f"states[{f}][{n}]", "state dimension differs in framing")
+        p, u = _moving(s, v, min_speed)
+        points.append(p)
+        units.append(u)
+    return points, units
+
+
 def similarity_tensor(
     states: Sequence[Sequence[np.ndarray]],
     velocities: Sequence[Sequence[np.ndarray]],
@@ -176,8 +204,8 @@ def similarity_tensor(
     min_speed, max_gap : float
         See :func:`directed_distance`.
     workers : int
-        Threads for the k-d tree queries (scipy's convention, -1 = all cores).
-        The result does not depend on it.
+        Threads (-1 = all cores numba may use). The result does not depend on it:
+        every pair is computed by one thread.
 
     Returns
     -------
@@ -187,32 +215,63 @@ def similarity_tensor(
 
     Notes
     -----
+    Exact nearest points, found by a numba kernel (:mod:`._nearest`) instead of
+    one scipy k-d tree per demonstration: both demonstrations are cut into chunks
+    of consecutive points with bounding boxes, and a point of ``t`` is compared
+    only with the chunks of ``k`` that box bounds cannot rule out, starting from
+    the nearest point of the previous point of ``t`` (trajectories are smooth, so
+    it is usually still the nearest or close to it). Angles come from the
+    difference of precomputed velocity headings. The result equals
+    :func:`similarity_tensor_reference` to within 1e-12 rad^2 (tested); it is
+    built in place, so the only ``(F, N, N)`` array is the one returned
+    (float64: ``8 F N^2`` bytes, 600 MB for F = 3 at N = 5000).
+    """
+    from gavagai.learning._nearest import directed_sums, symmetrize_inplace
+
+    n_demos = _check_tensor_args(states, velocities, symmetrize, min_speed, max_gap)
+    delta = np.empty((len(states), n_demos, n_demos))
+    for f in range(len(states)):
+        points, units = _framing_points(states, velocities, f, n_demos, min_speed)
+        counts = np.array([len(p) for p in points], dtype=np.int64)
+        starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        dim = points[0].shape[1]
+        all_p = np.ascontiguousarray(np.concatenate(points)).reshape(-1, dim)
+        all_u = np.concatenate(units).reshape(-1, 2)
+        heading = np.arctan2(all_u[:, 1], all_u[:, 0])
+        gap = -1.0 if max_gap is None else float(max_gap)
+        directed_sums(all_p, heading, starts, gap, CHANCE_LEVEL, delta[f], workers)
+        symmetrize_inplace(delta[f], symmetrize == "max")
+    return delta
+
+
+def similarity_tensor_reference(
+    states: Sequence[Sequence[np.ndarray]],
+    velocities: Sequence[Sequence[np.ndarray]],
+    symmetrize: str = "min",
+    *,
+    min_speed: float = DEFAULT_MIN_SPEED,
+    max_gap: float | None = None,
+    workers: int = -1,
+) -> np.ndarray:
+    """Reference implementation of :func:`similarity_tensor` with scipy's k-d trees.
+
+    The implementation used until the numba kernel replaced it; kept as the exact
+    reference that tests and ``benchmarks/bench_scale.py`` compare against. Same
+    parameters and result as :func:`similarity_tensor`, ``O(F N^2 T log T)``
+    with one k-d tree query of all points per demonstration.
+
+    Notes
+    -----
     For each framing and each demonstration ``k`` one k-d tree is built and the
     moving points of all demonstrations are queried against it in a single call,
     so the cost is ``F N`` tree queries of ``sum_n T_n`` points each
     (``F N^2 T log T`` operations) with no Python loop over pairs.
     """
-    if symmetrize not in ("min", "max"):
-        raise InputError(None, "symmetrize", f"must be 'min' or 'max', got {symmetrize!r}")
-    _check_options(min_speed, max_gap)
-    if len(states) == 0 or len(states) != len(velocities):
-        raise InputError(None, "states", "need one list of demonstrations per framing")
-    n_demos = len(states[0])
-    if n_demos == 0:
-        raise InputError(None, "states", "no demonstrations")
+    n_demos = _check_tensor_args(states, velocities, symmetrize, min_speed, max_gap)
     n_framings = len(states)
     directed = np.empty((n_framings, n_demos, n_demos))
     for f in range(n_framings):
-        if len(states[f]) != n_demos or len(velocities[f]) != n_demos:
-            raise InputError(None, f"states[{f}]", f"expected {n_demos} demonstrations")
-        points, units = [], []
-        for n in range(n_demos):
-            s, v = _as_demo(states[f][n], velocities[f][n], f"states[{f}][{n}]")
-            if n > 0 and s.shape[1] != points[0].shape[1]:
-                raise InputError(None, f"states[{f}][{n}]", "state dimension differs in framing")
-            p, u = _moving(s, v, min_speed)
-            points.append(p)
-            units.append(u)
+        points, units = _framing_points(states, velocities, f, n_demos, min_speed)
         counts = np.array([len(p) for p in points])
         owner = np.repeat(np.arange(n_demos), counts)
         all_p = np.concatenate(points)

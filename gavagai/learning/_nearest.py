@@ -1,0 +1,250 @@
+"""Numba kernel for :func:`gavagai.learning.similarity.similarity_tensor`.
+
+For every ordered pair of demonstrations ``(t, k)`` of one framing it sums, over
+the moving points ``p`` of ``t``, the squared angle between the heading at ``p``
+and the heading at the point of ``k`` nearest to ``p``. The nearest points are
+exact. Each demonstration is cut into chunks of consecutive points with
+axis-aligned bounding boxes (16 points on the query side, 8 on the searched
+side). For a query chunk, an upper bound on every one of its points' nearest
+distance (the farthest corner of the chunk's box from the nearest point of the
+previous query point, or the best box-to-box far distance for the first chunk)
+leaves a short list of candidate chunks of ``k``, sorted by their box-to-box
+lower bound. Each query point starts from the previous point's nearest point,
+scans the candidates in that order and stops when the lower bound exceeds the
+best distance so far. On the synthetic experiment-1 data (178 moving points per
+demonstration) this costs about 2 box tests and 9 point distances per query
+point; chunk sizes 4/8/16/32 were measured and 16/8 was the fastest (14 vs
+15-27 us per pair, one thread).
+
+Pairs are spread over threads so that each unordered pair is done by one thread
+(both directions together), which makes the result independent of the number of
+threads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+#: Points per chunk on the query and the searched side (see the module docstring).
+QUERY_CHUNK = 16
+SEARCH_CHUNK = 8
+
+
+@nb.njit(cache=True)
+def _chunk_boxes(points, starts, chunk):
+    """Chunks of ``chunk`` consecutive points per demonstration and their boxes."""
+    n = len(starts) - 1
+    d = points.shape[1]
+    first = np.empty(n + 1, np.int64)
+    first[0] = 0
+    for i in range(n):
+        first[i + 1] = first[i] + (starts[i + 1] - starts[i] + chunk - 1) // chunk
+    m = first[n]
+    lo = np.empty((m, d))
+    hi = np.empty((m, d))
+    cstart = np.empty(m + 1, np.int64)
+    for i in range(n):
+        for c in range(first[i + 1] - first[i]):
+            a = starts[i] + c * chunk
+            b = min(a + chunk, starts[i + 1])
+            j = first[i] + c
+            cstart[j] = a
+            for x in range(d):
+                mn = points[a, x]
+                mx = mn
+                for p in range(a + 1, b):
+                    mn = min(mn, points[p, x])
+                    mx = max(mx, points[p, x])
+                lo[j, x] = mn
+                hi[j, x] = mx
+    cstart[m] = starts[n]
+    return first, cstart, lo, hi
+
+
+@nb.njit(cache=True, inline="always")
+def _dist2(points, p, q):
+    d2 = 0.0
+    for x in range(points.shape[1]):
+        diff = points[p, x] - points[q, x]
+        d2 += diff * diff
+    return d2
+
+
+@nb.njit(cache=True, inline="always")
+def _chunk_bound(a, prev, b0, b1, points, qlo, qhi, lo, hi, bound):
+    """Upper bound on the squared nearest distance of every point in query chunk ``a``."""
+    ub = bound
+    d = points.shape[1]
+    if prev >= 0:
+        far = 0.0
+        for x in range(d):
+            f = max(qhi[a, x] - points[prev, x], points[prev, x] - qlo[a, x])
+            far += f * f
+        return min(ub, far)
+    for b in range(b0, b1):
+        far = 0.0
+        for x in range(d):
+            f = max(qhi[a, x] - lo[b, x], hi[b, x] - qlo[a, x])
+            far += f * f
+        ub = min(ub, far)
+    return ub
+
+
+@nb.njit(cache=True, inline="always")
+def _candidates(a, b0, b1, ub, qlo, qhi, lo, hi, order, lower):
+    """Chunks of ``k`` whose box may hold a point within ``ub``, sorted by lower bound."""
+    nc = 0
+    for b in range(b0, b1):
+        low = 0.0
+        for x in range(lo.shape[1]):
+            g = max(lo[b, x] - qhi[a, x], qlo[a, x] - hi[b, x], 0.0)
+            low += g * g
+        if low <= ub:
+            j = nc
+            while j > 0 and lower[j - 1] > low:
+                lower[j] = lower[j - 1]
+                order[j] = order[j - 1]
+                j -= 1
+            lower[j] = low
+            order[j] = b
+            nc += 1
+    return nc
+
+
+@nb.njit(cache=True, inline="always")
+def _nearest(p, prev, ub, nc, order, lower, points, cstart, lo, hi):
+    """Index and squared distance of the nearest point to ``p`` within ``ub`` (-1 if none).
+
+    Of several points at exactly the same distance the earliest is taken (a brute-force
+    ``argmin``); scipy's k-d tree gives no such guarantee, so the reference may take
+    another one on constructed data with exact ties.
+    """
+    best = ub
+    idx = -1
+    if prev >= 0:
+        d2 = _dist2(points, p, prev)
+        if d2 <= best:
+            best = d2
+            idx = prev
+    for c in range(nc):
+        if lower[c] > best:
+            break
+        b = order[c]
+        pl = 0.0
+        for x in range(points.shape[1]):
+            g = max(lo[b, x] - points[p, x], points[p, x] - hi[b, x], 0.0)
+            pl += g * g
+        if pl > best:
+            continue
+        for q in range(cstart[b], cstart[b + 1]):
+            d2 = _dist2(points, p, q)
+            # Exact ties go to the earliest point, whatever the scanning order.
+            if d2 < best or (d2 == best and (idx < 0 or q < idx)):
+                best = d2
+                idx = q
+    return idx, best
+
+
+@nb.njit(cache=True, inline="always")
+def _one_way(t, k, points, heading, query, search, gap, chance, order, lower):
+    """Sum of squared angles over the points of ``t`` against their nearest points in ``k``."""
+    qfirst, qcstart, qlo, qhi = query
+    first, cstart, lo, hi = search
+    bound = (gap * (1.0 + 1e-9)) ** 2 if gap > 0 else np.inf
+    total = 0.0
+    prev = -1
+    for a in range(qfirst[t], qfirst[t + 1]):
+        ub = _chunk_bound(a, prev, first[k], first[k + 1], points, qlo, qhi, lo, hi, bound)
+        nc = _candidates(a, first[k], first[k + 1], ub, qlo, qhi, lo, hi, order, lower)
+        for p in range(qcstart[a], qcstart[a + 1]):
+            idx = -1
+            best = np.inf
+            if nc > 0:
+                idx, best = _nearest(p, prev, ub, nc, order, lower, points, cstart, lo, hi)
+            prev = idx
+            # max_gap: the 1e-9 slack above only widens the search; the test is exact.
+            if idx < 0 or (gap > 0 and math.sqrt(best) > gap):
+                total += chance
+            else:
+                angle = abs(heading[p] - heading[idx])
+                if angle > math.pi:
+                    angle = 2.0 * math.pi - angle
+                total += angle * angle
+    return total
+
+
+@nb.njit(cache=True, parallel=True)
+def _directed_kernel(points, heading, starts, gap, chance, out):
+    n = len(starts) - 1
+    query = _chunk_boxes(points, starts, QUERY_CHUNK)
+    search = _chunk_boxes(points, starts, SEARCH_CHUNK)
+    width = 1
+    for i in range(n):
+        width = max(width, search[0][i + 1] - search[0][i])
+    # Row t does the pairs (t, t + j mod n), j = 1..n/2: each unordered pair once,
+    # the same amount of work in every row.
+    for t in nb.prange(n):
+        order = np.empty(width, np.int64)
+        lower = np.empty(width)
+        out[t, t] = 0.0
+        for j in range(1, n // 2 + 1):
+            if 2 * j == n and t >= j:
+                continue
+            k = (t + j) % n
+            nt = starts[t + 1] - starts[t]
+            nk = starts[k + 1] - starts[k]
+            if nt == 0 or nk == 0:
+                out[t, k] = chance
+                out[k, t] = chance
+                continue
+            s = _one_way(t, k, points, heading, query, search, gap, chance, order, lower)
+            out[t, k] = s / nt
+            s = _one_way(k, t, points, heading, query, search, gap, chance, order, lower)
+            out[k, t] = s / nk
+
+
+def directed_sums(
+    points: np.ndarray,
+    heading: np.ndarray,
+    starts: np.ndarray,
+    gap: float,
+    chance: float,
+    out: np.ndarray,
+    workers: int = -1,
+) -> None:
+    """Fill ``out[t, k]`` with the directed distance ``D_{t;k}`` of one framing.
+
+    ``points`` (M, d) and ``heading`` (M,) hold the moving points of all
+    demonstrations one after the other, demonstration ``n`` at rows
+    ``starts[n]:starts[n + 1]``; ``gap <= 0`` means no ``max_gap``; ``chance`` is
+    the score of an unexplained point or an empty demonstration.
+    """
+    limit = nb.config.NUMBA_NUM_THREADS
+    threads = limit if workers is None or workers < 1 else min(int(workers), limit)
+    before = nb.get_num_threads()
+    nb.set_num_threads(threads)
+    try:
+        _directed_kernel(points, heading, starts, float(gap), float(chance), out)
+    finally:
+        nb.set_num_threads(before)
+
+
+@nb.njit(cache=True)
+def _symmetrize_kernel(out, use_max):
+    n = out.shape[0]
+    for i in range(n):
+        out[i, i] = 0.0
+        for j in range(i + 1, n):
+            a = out[i, j]
+            b = out[j, i]
+            v = max(a, b) if use_max else min(a, b)
+            out[i, j] = v
+            out[j, i] = v
+
+
+def symmetrize_inplace(out: np.ndarray, use_max: bool) -> None:
+    """``out <- max(out, out.T)`` (or ``min``) with a zero diagonal, without a copy."""
+    _symmetrize_kernel(out, bool(use_max))
