@@ -357,3 +357,41 @@ def test_bad_delta_raises_input_error(delta):
     for est in (PaperGrouping(), DefaultGrouping()):
         with pytest.raises(InputError):
             est.fit(delta)
+
+
+# --------------------------------------------------------------------------------
+# The fast (numba) step of Algorithm 1 against the numpy reference
+# --------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("seed", "per_task", "n_outliers", "update"),
+    [(0, 4, 0, "multiplicative"), (1, 8, 3, "multiplicative"), (2, 4, 2, "printed")],
+)
+def test_fast_paper_step_matches_the_reference(seed, per_task, n_outliers, update):
+    states, vels, _, _ = make_demos(seed, per_task=per_task, n_outliers=n_outliers)
+    delta = similarity_tensor(states, vels, "min")
+    fast = PaperGrouping(random_state=seed, update=update).fit(delta)
+    ref = PaperGrouping(random_state=seed, update=update, implementation="reference").fit(delta)
+    np.testing.assert_array_equal(fast.labels_, ref.labels_)
+    np.testing.assert_array_equal(fast.framings_, ref.framings_)
+    # Rounding only: the product over k in blocks instead of one logaddexp per term
+    # (measured differences 3e-13 at N = 100, experiment-1 data).
+    np.testing.assert_allclose(fast.memberships_, ref.memberships_, rtol=1e-9, atol=1e-12)
+
+
+def test_unknown_paper_implementation_raises_input_error():
+    with pytest.raises(InputError) as err:
+        PaperGrouping(implementation="gpu").fit(np.ones((1, 3, 3)) - np.eye(3))
+    assert err.value.field == "implementation"
+
+
+def test_fast_paper_step_matches_the_reference_with_duplicated_demonstrations():
+    # Copies are at distance 0, so gamma reaches its 1e12 ceiling.
+    states, vels, _, _ = make_demos(3)
+    dup = [0, 5, 9]
+    states = [s + [s[i].copy() for i in dup] for s in states]
+    vels = [v + [v[i].copy() for i in dup] for v in vels]
+    delta = similarity_tensor(states, vels, "min")
+    fast = PaperGrouping(random_state=3).fit(delta)
+    ref = PaperGrouping(random_state=3, implementation="reference").fit(delta)
+    np.testing.assert_array_equal(fast.labels_, ref.labels_)
+    np.testing.assert_allclose(fast.memberships_, ref.memberships_, rtol=1e-9, atol=1e-12)

@@ -23,6 +23,7 @@ import numpy as np
 from scipy.stats import mannwhitneyu
 
 from gavagai.errors import InputError
+from gavagai.learning._membership import joint_membership, log_factor, split_log_xi
 
 __all__ = ["DefaultGrouping", "PaperGrouping", "tasks_recovered"]
 
@@ -126,6 +127,13 @@ class PaperGrouping:
     prefer_few : bool
         Apply the "preferring hypotheses with few movement types" step (default);
         ``False`` only to measure what the step does.
+    implementation : {"fast", "reference"}
+        ``"fast"`` (default) evaluates a step with the numba kernels of
+        :mod:`gavagai.learning._membership` (the product over ``k`` taken in
+        blocks, one logarithm per block); ``"reference"`` is the original numpy
+        evaluation (one ``logaddexp`` per group, demonstration and ``k``). They
+        differ by rounding only (memberships within 1e-9, tested), and ``"fast"``
+        is about 50x faster at N = 200 (``benchmarks/bench_scale.py``).
 
     Attributes
     ----------
@@ -178,7 +186,9 @@ class PaperGrouping:
         random_state: int | np.random.Generator | None = None,
         update: str = "multiplicative",
         prefer_few: bool = True,
+        implementation: str = "fast",
     ) -> None:
+        self.implementation = implementation
         self.n_steps = n_steps
         self.cutoff = cutoff
         self.min_group_size = min_group_size
@@ -186,31 +196,52 @@ class PaperGrouping:
         self.update = update
         self.prefer_few = prefer_few
 
+    def _joint(self, m: np.ndarray, log_m: np.ndarray) -> tuple:
+        """Joint membership ``max_m m_{m;t} m_{m;k}`` (zero diagonal) and the distinct rows.
+
+        Candidate groups that have died out become bitwise identical (all at the 1e-4
+        floor), so the fast path hands each distinct row to the kernels once: neither
+        the max over groups nor the per-row update changes, exactly.
+        """
+        n = m.shape[1]
+        if self.implementation == "fast":
+            uniq, inverse = np.unique(log_m, axis=0, return_inverse=True)
+            return joint_membership(np.exp(uniq)), (uniq, inverse.ravel())
+        joint = np.zeros((n, n))
+        for start in range(0, n, _chunk(n)):
+            blk = m[start : start + _chunk(n)]
+            np.maximum(joint, np.max(blk[:, :, None] * blk[:, None, :], axis=0), out=joint)
+        np.fill_diagonal(joint, 0.0)
+        return joint, None
+
+    def _log_factor(self, m, log_m, log_xi, rows) -> np.ndarray:
+        """``log prod_{k != t} (m_{m;k} xi_{t;k} + 1 - m_{m;k})`` for every group and ``t``."""
+        if rows is not None:  # fast: numba kernel on the distinct rows
+            uniq, inverse = rows
+            log_1m = np.log1p(-np.minimum(np.exp(uniq), 1.0 - 1e-16))
+            return log_factor(np.exp(uniq), uniq, log_1m, *split_log_xi(log_xi))[inverse]
+        n = m.shape[1]
+        off = ~np.eye(n, dtype=bool)
+        log_1m = np.log1p(-np.minimum(m, 1.0 - 1e-16))
+        factor = np.empty_like(log_m)
+        for start in range(0, n, _chunk(n)):  # a chunk of groups at a time
+            sl = slice(start, start + _chunk(n))
+            terms = np.logaddexp(log_1m[sl, None, :], log_m[sl, None, :] + log_xi[None, :, :])
+            terms[:, ~off] = 0.0
+            factor[sl] = terms.sum(axis=2)
+        return factor
+
     def _step(self, log_m: np.ndarray, gamma: np.ndarray) -> np.ndarray:
         """One iteration of Algorithm 1 on log-memberships (groups x demos)."""
         n = log_m.shape[1]
         m = np.exp(log_m)
-        off = ~np.eye(n, dtype=bool)
-        chunk = max(1, 2_000_000 // (n * n))
-        # omega_{t;k}: joint membership max_m m_{m;t} m_{m;k}, normalised over k != t.
-        joint = np.zeros((n, n))
-        for start in range(0, n, chunk):
-            blk = m[start : start + chunk]
-            np.maximum(joint, np.max(blk[:, :, None] * blk[:, None, :], axis=0), out=joint)
-        joint[~off] = 0.0
+        # omega_{t;k}: joint membership normalised over k != t.
+        joint, rows = self._joint(m, log_m)
         omega = joint / joint.sum(axis=1, keepdims=True)
         omega_bar = np.sum(omega * gamma, axis=1)  # gamma has 0 on the diagonal
         log_xi = gamma / omega_bar[:, None] - 1.0  # log of the push strength xi_{t;k}
         if self.update == "multiplicative":
-            # log of prod_{k != t} (m_{m;k} xi_{t;k} + 1 - m_{m;k}), a chunk of groups at a time.
-            log_1m = np.log1p(-np.minimum(m, 1.0 - 1e-16))
-            factor = np.empty_like(log_m)
-            for start in range(0, n, chunk):
-                sl = slice(start, start + chunk)
-                terms = np.logaddexp(log_1m[sl, None, :], log_m[sl, None, :] + log_xi[None, :, :])
-                terms[:, ~off] = 0.0
-                factor[sl] = terms.sum(axis=2)
-            log_m = log_m + factor
+            log_m = log_m + self._log_factor(m, log_m, log_xi, rows)
         else:  # the line as printed, k loop in order, M_mod updated in place
             xi = np.exp(np.minimum(log_xi, 700.0))
             mod = m.copy()
@@ -233,6 +264,10 @@ class PaperGrouping:
         n = delta.shape[1]
         if self.cutoff <= 0 or self.cutoff > 1:
             raise InputError(None, "cutoff", f"must be in (0, 1], got {self.cutoff}")
+        if self.implementation not in ("fast", "reference"):
+            raise InputError(
+                None, "implementation", f"must be 'fast' or 'reference': {self.implementation!r}"
+            )
         if self.update not in ("multiplicative", "printed"):
             raise InputError(
                 None, "update", f"must be 'multiplicative' or 'printed': {self.update!r}"
@@ -272,6 +307,11 @@ class PaperGrouping:
     def fit_predict(self, Delta: np.ndarray, y: None = None) -> np.ndarray:
         """Fit and return ``labels_``."""
         return self.fit(Delta).labels_
+
+
+def _chunk(n: int) -> int:
+    """Groups per numpy block in the reference step (about 2 million terms)."""
+    return max(1, 2_000_000 // (n * n))
 
 
 def _logsumexp0(a: np.ndarray) -> np.ndarray:
