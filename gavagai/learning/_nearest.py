@@ -149,14 +149,20 @@ def _nearest(p, prev, ub, nc, order, lower, points, cstart, lo, hi):
 
 
 @nb.njit(cache=True, inline="always")
-def _one_way(t, k, points, heading, query, search, gap, chance, order, lower):
-    """Sum of squared angles over the points of ``t`` against their nearest points in ``k``."""
+def _one_way(t, k, points, heading, query, search, gap, chance, order, lower, stop):
+    """Sum of squared angles over the points of ``t`` against their nearest points in ``k``.
+
+    Returns early, with a partial sum above ``stop``, once the sum exceeds ``stop``:
+    the terms are non-negative, so the full sum would be larger still.
+    """
     qfirst, qcstart, qlo, qhi = query
     first, cstart, lo, hi = search
     bound = (gap * (1.0 + 1e-9)) ** 2 if gap > 0 else np.inf
     total = 0.0
     prev = -1
     for a in range(qfirst[t], qfirst[t + 1]):
+        if total > stop:
+            return total
         ub = _chunk_bound(a, prev, first[k], first[k + 1], points, qlo, qhi, lo, hi, bound)
         nc = _candidates(a, first[k], first[k + 1], ub, qlo, qhi, lo, hi, order, lower)
         for p in range(qcstart[a], qcstart[a + 1]):
@@ -177,7 +183,7 @@ def _one_way(t, k, points, heading, query, search, gap, chance, order, lower):
 
 
 @nb.njit(cache=True, parallel=True)
-def _directed_kernel(points, heading, starts, gap, chance, out):
+def _directed_kernel(points, heading, starts, gap, chance, out, use_min):
     n = len(starts) - 1
     query = _chunk_boxes(points, starts, QUERY_CHUNK)
     search = _chunk_boxes(points, starts, SEARCH_CHUNK)
@@ -200,9 +206,11 @@ def _directed_kernel(points, heading, starts, gap, chance, out):
                 out[t, k] = chance
                 out[k, t] = chance
                 continue
-            s = _one_way(t, k, points, heading, query, search, gap, chance, order, lower)
+            s = _one_way(t, k, points, heading, query, search, gap, chance, order, lower, np.inf)
             out[t, k] = s / nt
-            s = _one_way(k, t, points, heading, query, search, gap, chance, order, lower)
+            # With min symmetrisation D_{k;t} only matters if it is below D_{t;k}.
+            stop = out[t, k] * nk if use_min else np.inf
+            s = _one_way(k, t, points, heading, query, search, gap, chance, order, lower, stop)
             out[k, t] = s / nk
 
 
@@ -214,20 +222,25 @@ def directed_sums(
     chance: float,
     out: np.ndarray,
     workers: int = -1,
+    use_min: bool = False,
 ) -> None:
     """Fill ``out[t, k]`` with the directed distance ``D_{t;k}`` of one framing.
 
     ``points`` (M, d) and ``heading`` (M,) hold the moving points of all
     demonstrations one after the other, demonstration ``n`` at rows
     ``starts[n]:starts[n + 1]``; ``gap <= 0`` means no ``max_gap``; ``chance`` is
-    the score of an unexplained point or an empty demonstration.
+    the score of an unexplained point or an empty demonstration. With ``use_min``
+    (the result will be symmetrised with ``min``), ``D_{k;t}`` for ``k > t`` in the
+    kernel's pair order is computed only as far as needed to show that it exceeds
+    ``D_{t;k}``: ``out`` then holds a partial value above ``D_{t;k}`` there, and
+    ``min(out, out.T)`` is exact.
     """
     limit = nb.config.NUMBA_NUM_THREADS
     threads = limit if workers is None or workers < 1 else min(int(workers), limit)
     before = nb.get_num_threads()
     nb.set_num_threads(threads)
     try:
-        _directed_kernel(points, heading, starts, float(gap), float(chance), out)
+        _directed_kernel(points, heading, starts, float(gap), float(chance), out, bool(use_min))
     finally:
         nb.set_num_threads(before)
 

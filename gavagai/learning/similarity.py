@@ -239,7 +239,8 @@ def similarity_tensor(
         all_u = np.concatenate(units).reshape(-1, 2)
         heading = np.arctan2(all_u[:, 1], all_u[:, 0])
         gap = -1.0 if max_gap is None else float(max_gap)
-        directed_sums(all_p, heading, starts, gap, CHANCE_LEVEL, delta[f], workers)
+        use_min = symmetrize == "min"
+        directed_sums(all_p, heading, starts, gap, CHANCE_LEVEL, delta[f], workers, use_min)
         symmetrize_inplace(delta[f], symmetrize == "max")
     return delta
 

@@ -1,0 +1,234 @@
+"""Learning at scale: time and memory of similarity and grouping up to N = 1000, as JSON lines.
+
+Run ``python3 benchmarks/bench_scale.py`` (about 15 minutes on this shared 2-core
+machine) or ``--quick`` (N <= 100, under a minute); ``--quality`` measures the
+default grouping's ARI at 4, 10, 40 and 100 demonstrations per task instead.
+
+Data: experiment-1 tasks of ``benchmarks/bench_grouping.py`` (5 tasks, 3 framings,
+about 180 moving points per demonstration), ``N / 5`` demonstrations per task,
+seed 0. Each stage runs as the learners run it:
+
+* ``similarity``: ``setting="default"`` is the default learner's measure (``max``,
+  ``max_gap=0.5``), ``setting="paper"`` the paper learner's (``min``, no gap);
+  one thread (``workers=1``), so that the numbers do not depend on what else the
+  machine runs;
+* ``grouping``: :class:`DefaultGrouping` on the default measure, :class:`PaperGrouping`
+  on the paper measure.
+
+Lines: ``bench="scale"`` per stage and N (``seconds`` wall, ``cpu_seconds``,
+``peak_mib`` from tracemalloc: numpy's allocations, which include the returned
+tensor); ``bench="reference"`` the same for today's implementations
+(:func:`similarity_tensor_reference`, ``PaperGrouping(implementation="reference")``)
+at N <= 200 with ``speedup`` and ``max_abs_diff`` against the new ones;
+``bench="growth"`` the exponent ``b`` of ``cpu_seconds ~ N^b`` fitted on the three
+largest N; ``bench="memory"`` the float64 tensor at N = 5000 (``8 F N^2`` bytes) and
+the similarity's tracemalloc peak extrapolated there (fitted as ``c1 N + c2 N^2``);
+``bench="rss"`` the process's peak resident memory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+from sklearn.metrics import adjusted_rand_score
+
+# This checkout first (not an installed copy), then bench_grouping next to this file.
+sys.path[:0] = [str(Path(__file__).resolve().parents[1]), str(Path(__file__).resolve().parent)]
+from bench_grouping import experiment1, experiment2  # noqa: E402
+
+from gavagai.learning.grouping import DefaultGrouping, PaperGrouping, tasks_recovered  # noqa: E402
+from gavagai.learning.similarity import (  # noqa: E402
+    similarity_tensor,
+    similarity_tensor_reference,
+)
+
+SETTINGS = {"default": ("max", 0.5), "paper": ("min", None)}
+
+
+def emit(record: dict) -> None:
+    print(json.dumps(record), flush=True)
+
+
+def measure(fn):
+    """Run ``fn`` once; return its result, wall and CPU seconds and tracemalloc peak (MiB)."""
+    tracemalloc.start()
+    c0, t0 = time.process_time(), time.perf_counter()
+    out = fn()
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    return out, round(seconds, 3), round(cpu, 3), round(peak, 1)
+
+
+def similarity(states, velocities, setting: str, reference: bool = False):
+    sym, gap = SETTINGS[setting]
+    fn = similarity_tensor_reference if reference else similarity_tensor
+    return fn(states, velocities, sym, max_gap=gap, workers=1)
+
+
+def grouping(delta, setting: str, reference: bool = False):
+    if setting == "default":
+        return DefaultGrouping().fit(delta)
+    impl = "reference" if reference else "fast"
+    return PaperGrouping(random_state=0, implementation=impl).fit(delta)
+
+
+def run_size(n: int, ref_up_to: int, rows: list) -> None:
+    states, velocities, labels, _ = experiment1(0, per_task=n // 5)
+    for setting in SETTINGS:
+        delta, s, c, p = measure(lambda st=setting: similarity(states, velocities, st))
+        rows.append(("similarity", setting, n, c, p))
+        emit(
+            {
+                "bench": "scale",
+                "stage": "similarity",
+                "setting": setting,
+                "N": n,
+                "F": len(states),
+                "seconds": s,
+                "cpu_seconds": c,
+                "peak_mib": p,
+            }
+        )
+        est, gs, gc, gp = measure(lambda d=delta, st=setting: grouping(d, st))
+        rows.append(("grouping", setting, n, gc, gp))
+        emit(
+            {
+                "bench": "scale",
+                "stage": "grouping",
+                "setting": setting,
+                "N": n,
+                "seconds": gs,
+                "cpu_seconds": gc,
+                "peak_mib": gp,
+                "ari": round(adjusted_rand_score(labels, est.labels_), 3),
+                "tasks_recovered": tasks_recovered(labels, est.labels_),
+                "n_groups": est.n_groups_,
+            }
+        )
+        if n > ref_up_to:
+            continue
+        ref, rs, rc, rp = measure(lambda st=setting: similarity(states, velocities, st, True))
+        emit(
+            {
+                "bench": "reference",
+                "stage": "similarity",
+                "setting": setting,
+                "N": n,
+                "seconds": rs,
+                "cpu_seconds": rc,
+                "peak_mib": rp,
+                "speedup": round(rs / s, 2),
+                "speedup_cpu": round(rc / c, 2),
+                "max_abs_diff": float(np.max(np.abs(ref - delta))),
+            }
+        )
+        if setting == "paper":
+            rest, rs, rc, rp = measure(lambda d=delta: grouping(d, "paper", True))
+            emit(
+                {
+                    "bench": "reference",
+                    "stage": "grouping",
+                    "setting": setting,
+                    "N": n,
+                    "seconds": rs,
+                    "cpu_seconds": rc,
+                    "speedup": round(rs / gs, 2),
+                    "same_labels": bool(np.array_equal(rest.labels_, est.labels_)),
+                    "max_abs_membership_diff": float(
+                        np.max(np.abs(rest.memberships_ - est.memberships_))
+                    ),
+                }
+            )
+
+
+def growth(rows: list, n_framings: int) -> None:
+    for stage in ("similarity", "grouping"):
+        for setting in SETTINGS:
+            pts = [(n, s) for st, se, n, s, _ in rows if st == stage and se == setting]
+            pts = pts[-3:]  # the three largest sizes, where fixed costs no longer count
+            if len(pts) < 2:
+                continue
+            x, y = np.log([p[0] for p in pts]), np.log([max(p[1], 1e-6) for p in pts])
+            emit(
+                {
+                    "bench": "growth",
+                    "stage": stage,
+                    "setting": setting,
+                    "N": [p[0] for p in pts],
+                    "exponent": round(float(np.polyfit(x, y, 1)[0]), 2),
+                }
+            )
+    # Peak = tensor (8 F N^2 bytes) + what grows with the number of points (the
+    # concatenated points and headings): fitted as c1 N + c2 N^2 on the measured sizes.
+    sims = [(n, p) for st, se, n, _, p in rows if st == "similarity" and se == "default"]
+    ns = np.array([n for n, _ in sims], float)
+    coef = np.linalg.lstsq(np.column_stack([ns, ns**2]), [p for _, p in sims], rcond=None)[0]
+    emit(
+        {
+            "bench": "memory",
+            "what": "similarity at N = 5000",
+            "F": n_framings,
+            "tensor_gib": round(8 * n_framings * 5000**2 / 2**30, 3),
+            "peak_gib_fitted": round(float(coef @ [5000, 5000**2]) / 2**10, 3),
+            "fitted_on_N": [int(n) for n in ns],
+        }
+    )
+
+
+def quality(seeds: range, sizes: tuple) -> None:
+    """Default grouping (learner's measure) as demonstrations per task grow."""
+    for name, gen in (("exp1", experiment1), ("exp2", experiment2)):
+        for per_task in sizes:
+            ari, rec, n_tasks = [], [], 0
+            for seed in seeds:
+                states, velocities, labels, _ = gen(seed, per_task=per_task)
+                est = grouping(similarity(states, velocities, "default"), "default")
+                ari.append(adjusted_rand_score(labels, est.labels_))
+                rec.append(tasks_recovered(labels, est.labels_))
+                n_tasks = len(np.unique(labels))
+            emit(
+                {
+                    "bench": "quality",
+                    "experiment": name,
+                    "per_task": per_task,
+                    "seeds": list(seeds),
+                    "ari_mean": round(float(np.mean(ari)), 3),
+                    "ari_min": round(float(np.min(ari)), 3),
+                    "ari_per_seed": [round(a, 3) for a in ari],
+                    "tasks_recovered_per_seed": rec,
+                    "n_tasks": n_tasks,
+                }
+            )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="N = 20, 50, 100 only")
+    parser.add_argument("--quality", action="store_true", help="ARI against demos per task")
+    args = parser.parse_args()
+    # Compile the numba kernels outside the timings.
+    s, v, _, _ = experiment1(0, per_task=2)
+    for setting in SETTINGS:
+        grouping(similarity(s, v, setting), setting)
+    if args.quality:
+        quality(range(5), (4, 10) if args.quick else (4, 10, 40, 100))
+    else:
+        sizes, ref_up_to = ((20, 50, 100), 100) if args.quick else ((20, 100, 200, 500, 1000), 200)
+        rows: list = []
+        for n in sizes:
+            run_size(n, ref_up_to, rows)
+        growth(rows, len(s))
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10
+    emit({"bench": "rss", "peak_resident_mib": round(rss, 1)})
+
+
+if __name__ == "__main__":
+    main()
