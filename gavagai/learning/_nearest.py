@@ -182,6 +182,29 @@ def _one_way(t, k, points, heading, query, search, gap, chance, order, lower, st
     return total
 
 
+@nb.njit(cache=True)
+def _demo_boxes(first, lo, hi):
+    """Bounding box of each demonstration from its chunk boxes (empty: an inverted box)."""
+    n = len(first) - 1
+    dlo = np.full((n, lo.shape[1]), np.inf)
+    dhi = np.full((n, lo.shape[1]), -np.inf)
+    for i in range(n):
+        for c in range(first[i], first[i + 1]):
+            for x in range(lo.shape[1]):
+                dlo[i, x] = min(dlo[i, x], lo[c, x])
+                dhi[i, x] = max(dhi[i, x], hi[c, x])
+    return dlo, dhi
+
+
+@nb.njit(cache=True, inline="always")
+def _box_gap2(lo, hi, t, k):
+    low = 0.0
+    for x in range(lo.shape[1]):
+        g = max(lo[k, x] - hi[t, x], lo[t, x] - hi[k, x], 0.0)
+        low += g * g
+    return low
+
+
 @nb.njit(cache=True, parallel=True)
 def _directed_kernel(points, heading, starts, gap, chance, out, use_min):
     n = len(starts) - 1
@@ -190,6 +213,8 @@ def _directed_kernel(points, heading, starts, gap, chance, out, use_min):
     width = 1
     for i in range(n):
         width = max(width, search[0][i + 1] - search[0][i])
+    lo, hi = _demo_boxes(search[0], search[2], search[3])
+    gap2 = (gap * (1.0 + 1e-9)) ** 2 if gap > 0 else np.inf
     # Row t does the pairs (t, t + j mod n), j = 1..n/2: each unordered pair once,
     # the same amount of work in every row.
     for t in nb.prange(n):
@@ -202,7 +227,8 @@ def _directed_kernel(points, heading, starts, gap, chance, out, use_min):
             k = (t + j) % n
             nt = starts[t + 1] - starts[t]
             nk = starts[k + 1] - starts[k]
-            if nt == 0 or nk == 0:
+            # No point of one within max_gap of the other: every point is unexplained.
+            if nt == 0 or nk == 0 or _box_gap2(lo, hi, t, k) > gap2:
                 out[t, k] = chance
                 out[k, t] = chance
                 continue
