@@ -265,9 +265,13 @@ def directed_sums(
     threads = limit if workers is None or workers < 1 else min(int(workers), limit)
     before = nb.get_num_threads()
     nb.set_num_threads(threads)
+    # Rows are handed out a few at a time rather than split in equal halves up front,
+    # so that a thread slowed by other jobs on the machine does not hold up the rest.
+    chunksize = nb.set_parallel_chunksize(4)
     try:
         _directed_kernel(points, heading, starts, float(gap), float(chance), out, bool(use_min))
     finally:
+        nb.set_parallel_chunksize(chunksize)
         nb.set_num_threads(before)
 
 
