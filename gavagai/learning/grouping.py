@@ -133,7 +133,7 @@ class PaperGrouping:
         blocks, one logarithm per block); ``"reference"`` is the original numpy
         evaluation (one ``logaddexp`` per group, demonstration and ``k``). They
         differ by rounding only (memberships within 1e-9, tested), and ``"fast"``
-        is about 50x faster at N = 200 (``benchmarks/bench_scale.py``).
+        took 0.75 s against 8.9 s of CPU at N = 200 (``benchmarks/bench_scale.py``).
 
     Attributes
     ----------
