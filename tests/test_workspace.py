@@ -8,8 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gavagai.body import kinematics, units
-from gavagai.body.physics import REST_POSTURE
+from gavagai.body import units
 from gavagai.errors import InputError
 from gavagai.teacher import workspace
 from gavagai.teacher.demos import _whole_periods, make_episodes
@@ -19,14 +18,16 @@ from tests.test_spec import BASE, write
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_reachable_agrees_with_the_bodys_inverse_kinematics():
+def test_reachable_is_where_the_body_places_the_hand():
+    """The loader's check is the body's: Physics.reachable (box and inverse kinematics)."""
+    from gavagai.body.physics import Physics
+
+    physics = Physics.load()
     rng = np.random.default_rng(0)
-    pts = rng.uniform(-12, 12, (300, 2)) + np.array([0.0, -4.0])  # around the base, in and out
+    pts = rng.uniform(-6, 6, (300, 2))  # the workspace and around it
     ours = workspace.reachable(pts)
-    geom = workspace._geometry()
-    body = [kinematics.inverse(geom, units.to_metres(p), REST_POSTURE) is not None for p in pts]
     assert 0.2 < ours.mean() < 0.8  # the sample tests both answers
-    np.testing.assert_array_equal(ours, body)
+    np.testing.assert_array_equal(ours, [physics.reachable(p) for p in pts])
 
 
 def test_the_guaranteed_box_is_reachable_and_far_points_are_not():
@@ -88,11 +89,13 @@ def test_out_of_reach_is_refused_naming_file_field_and_range(tmp_path, old, new,
 def test_a_figure_just_inside_the_reach_is_accepted_and_just_outside_refused(tmp_path):
     """The check is as tight as the teacher's variation: a circle about a fixed centre
     is accepted up to the radius where its grown envelope leaves the reach."""
-    base = BASE.replace('center = "object"', "center = [0.25, 4.0]")
-    ok = load_spec(write(tmp_path, base.replace("radius = 0.5", "radius = 1.0")))
-    assert ok.tasks[0].response.radius == 1.0
+    x0, x1, y0, y1 = units.reachable_box()
+    centre, half = [(x0 + x1) / 2, (y0 + y1) / 2], min(x1 - x0, y1 - y0) / 2
+    base = BASE.replace('center = "object"', f"center = {centre}")
+    ok = load_spec(write(tmp_path, base.replace("radius = 0.5", f"radius = {half / 2}")))
+    assert ok.tasks[0].response.radius == half / 2
     with pytest.raises(InputError, match=r"response\.radius"):
-        load_spec(write(tmp_path, base.replace("radius = 0.5", "radius = 2.5")))
+        load_spec(write(tmp_path, base.replace("radius = 0.5", f"radius = {0.99 * half}")))
 
 
 def test_the_experiments_load():
