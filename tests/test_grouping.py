@@ -445,3 +445,60 @@ def test_fast_paper_step_matches_the_reference_with_duplicated_demonstrations():
     ref = PaperGrouping(random_state=3, implementation="reference").fit(delta)
     np.testing.assert_array_equal(fast.labels_, ref.labels_)
     np.testing.assert_allclose(fast.memberships_, ref.memberships_, rtol=1e-9, atol=1e-12)
+
+
+def _agglomerate_full(grouping: DefaultGrouping, w: np.ndarray) -> list[np.ndarray]:
+    """The merging loop as first written: every pair's scores recomputed at every merge
+    (the oracle for the incremental version)."""
+    n_f, n, _ = w.shape
+    cross, within = w.copy(), np.zeros((n_f, n))
+    size, alive = np.ones(n), np.ones(n, dtype=bool)
+    refused = np.eye(n, dtype=bool)
+    members: list[list[int]] = [[i] for i in range(n)]
+    while True:
+        best_self = within.max(axis=0)
+        total = within[:, :, None] + within[:, None, :] + cross
+        f_star = total.argmax(axis=0)
+        gain = total.max(axis=0) - best_self[:, None] - best_self[None, :]
+        link = np.take_along_axis(cross, f_star[None], axis=0)[0] / np.outer(size, size)
+        ok = ~refused & alive[:, None] & alive[None, :] & (gain > 0) & (link > 0)
+        if not ok.any():
+            break
+        a, b = divmod(int(np.argmax(np.where(ok, link, -np.inf))), n)
+        a, b = min(a, b), max(a, b)
+        if grouping._separated(w[f_star[a, b]], members[a], members[b]):
+            refused[a, b] = refused[b, a] = True
+            continue
+        within[:, a] += within[:, b] + cross[:, a, b]
+        cross[:, a, :] += cross[:, b, :]
+        cross[:, :, a] += cross[:, :, b]
+        cross[:, a, a] = 0.0
+        size[a] += size[b]
+        alive[b] = False
+        members[a] += members[b]
+        members[b] = []
+        refused[a, :] = refused[:, a] = False
+        refused[a, a] = True
+    return [np.array(sorted(members[c])) for c in np.flatnonzero(alive)]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_incremental_agglomeration_equals_the_full_recomputation(seed):
+    """Same merges, same clusters, on weights of grouped structure plus noise."""
+    from gavagai.learning.grouping import _background_weights
+
+    rng = np.random.default_rng(seed)
+    n, n_f = 40, 3
+    labels = rng.integers(0, 5, n)
+    delta = rng.uniform(0.5, 1.5, (n_f, n, n))
+    for f in range(n_f):
+        same = labels[:, None] == labels[None, :]
+        delta[f][same & (rng.random((n, n)) < 0.8)] *= 0.05 * (f + 1)
+    delta = (delta + delta.transpose(0, 2, 1)) / 2
+    for f in range(n_f):
+        np.fill_diagonal(delta[f], 0.0)
+    g = DefaultGrouping()
+    w = _background_weights(delta, g.theta)
+    got, want = g._agglomerate(w), _agglomerate_full(g, w)
+    assert len(want) > 1
+    assert [c.tolist() for c in got] == [c.tolist() for c in want]

@@ -520,39 +520,34 @@ class DefaultGrouping:
         return c
 
     def _agglomerate(self, w: np.ndarray) -> list[np.ndarray]:
-        """Average-linkage merging on ``w`` with one framing per cluster."""
-        n_f, n, _ = w.shape
-        cross = w.copy()  # cross[f, a, b]: sum of w_f over pairs between clusters a and b
-        within = np.zeros((n_f, n))  # within[f, a]: sum of w_f over pairs inside a
-        size = np.ones(n)
-        alive = np.ones(n, dtype=bool)
+        """Average-linkage merging on ``w`` with one framing per cluster.
+
+        The pair scores (best joint framing, gain, link) are kept for every pair of
+        clusters and only the merged cluster's row and column are recomputed after a
+        merge: O(F N) per merge instead of O(F N^2) (N = 1000: 73 s -> a few s),
+        with the same floating-point operations, so the same merges
+        (tests/test_grouping.py compares with the full recomputation).
+        """
+        n = w.shape[1]
+        st = _AgglomerationState(w)
         refused = np.eye(n, dtype=bool)
         members: list[list[int]] = [[i] for i in range(n)]
         while True:
-            best_self = within.max(axis=0)
-            total = within[:, :, None] + within[:, None, :] + cross
-            f_star = total.argmax(axis=0)
-            gain = total.max(axis=0) - best_self[:, None] - best_self[None, :]
-            link = np.take_along_axis(cross, f_star[None], axis=0)[0] / np.outer(size, size)
-            ok = ~refused & alive[:, None] & alive[None, :] & (gain > 0) & (link > 0)
+            alive = st.alive
+            ok = ~refused & alive[:, None] & alive[None, :] & (st.gain > 0) & (st.link > 0)
             if not ok.any():
                 break
-            a, b = divmod(int(np.argmax(np.where(ok, link, -np.inf))), n)
+            a, b = divmod(int(np.argmax(np.where(ok, st.link, -np.inf))), n)
             a, b = min(a, b), max(a, b)
-            if self._separated(w[f_star[a, b]], members[a], members[b]):
+            if self._separated(w[st.f_star[a, b]], members[a], members[b]):
                 refused[a, b] = refused[b, a] = True
                 continue
-            within[:, a] += within[:, b] + cross[:, a, b]
-            cross[:, a, :] += cross[:, b, :]
-            cross[:, :, a] += cross[:, :, b]
-            cross[:, a, a] = 0.0
-            size[a] += size[b]
-            alive[b] = False
+            st.merge(a, b)
             members[a] += members[b]
             members[b] = []
             refused[a, :] = refused[:, a] = False
             refused[a, a] = True
-        return [np.array(sorted(members[c])) for c in np.flatnonzero(alive)]
+        return [np.array(sorted(members[c])) for c in np.flatnonzero(st.alive)]
 
     def _separated(self, w_f: np.ndarray, part_a: list[int], part_b: list[int]) -> bool:
         """Whether a merge crosses a real gap: refuse it.
@@ -666,3 +661,50 @@ def _track_candidates(tracks: list[np.ndarray], members: np.ndarray, theta: floa
         per_member.append(min(parts, key=lambda e: float(e.mean())))
     error = np.array(per_member).mean(axis=1)  # (F,)
     return error, error <= error.min() / theta
+
+
+class _AgglomerationState:
+    """Sums of ``w`` within and across clusters, and every pair's merge scores.
+
+    ``total[f, a, b]`` (pairs inside a, inside b and across) decides the framing
+    ``f_star`` the merged cluster would get; ``gain`` is how much it beats both
+    clusters' own best framings, ``link`` the average across-similarity in it.
+    """
+
+    def __init__(self, w: np.ndarray) -> None:
+        n_f, n, _ = w.shape
+        self.cross = w.copy()  # cross[f, a, b]: sum of w_f over pairs between a and b
+        self.within = np.zeros((n_f, n))  # within[f, a]: sum of w_f over pairs inside a
+        self.size = np.ones(n)
+        self.alive = np.ones(n, dtype=bool)
+        self.best_self = self.within.max(axis=0)
+        total = self.within[:, :, None] + self.within[:, None, :] + self.cross
+        self.f_star = total.argmax(axis=0)
+        self.gain = total.max(axis=0) - self.best_self[:, None] - self.best_self[None, :]
+        self.link = np.take_along_axis(self.cross, self.f_star[None], axis=0)[0] / np.outer(
+            self.size, self.size
+        )
+
+    def merge(self, a: int, b: int) -> None:
+        """Merge b into a, then recompute a's row and column of the scores."""
+        self.within[:, a] += self.within[:, b] + self.cross[:, a, b]
+        self.cross[:, a, :] += self.cross[:, b, :]
+        self.cross[:, :, a] += self.cross[:, :, b]
+        self.cross[:, a, a] = 0.0
+        self.size[a] += self.size[b]
+        self.alive[b] = False
+        self.best_self[a] = self.within[:, a].max()
+        row = self.within[:, a, None] + self.within + self.cross[:, a, :]  # total[:, a, :]
+        col = self.within + self.within[:, a, None] + self.cross[:, :, a]  # total[:, :, a]
+        bs = self.best_self
+        for index, t in (((a, slice(None)), row), ((slice(None), a), col)):
+            f = t.argmax(axis=0)
+            self.f_star[index] = f
+            if index[0] == a:
+                self.gain[index] = t.max(axis=0) - bs[a] - bs
+            else:
+                self.gain[index] = t.max(axis=0) - bs - bs[a]
+            cross = self.cross[:, a, :] if index[0] == a else self.cross[:, :, a]
+            self.link[index] = np.take_along_axis(cross, f[None], axis=0)[0] / (
+                self.size[a] * self.size if index[0] == a else self.size * self.size[a]
+            )
