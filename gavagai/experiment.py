@@ -78,13 +78,27 @@ def learn(
     gesture_episode: list[np.ndarray] | None,
     **learner_kwargs,
 ) -> LearnerResult:
-    """Perception of the context, then the learner, then group selection for the tests."""
+    """Perception of the context, then the learner, then group selection for the tests.
+
+    The paper learner fits its prototypes on the independent episodes
+    (``speech_waves``, ``gesture_episode``). The default learner fits them on what
+    it perceived in the demonstrations (their sounds and the gestures made; never
+    their labels, never the tests), with kernel widths from those perceptions and
+    "no gesture" seen as a hand that did not move (:func:`default_encoder`).
+    """
     t0 = time.perf_counter()
-    enc = ContextEncoder(
-        SPEECH_PROTOTYPES[variant], GESTURE_PROTOTYPES[variant], spec.framings, spec.seed
-    )
-    needs_gesture = any(ep.gesture is not None for ep in demos + tests)
-    enc.fit(speech_waves, demos[0].sample_rate, gesture_episode if needs_gesture else None)
+    if variant == "paper":
+        enc = ContextEncoder(
+            SPEECH_PROTOTYPES[variant], GESTURE_PROTOTYPES[variant], spec.framings, spec.seed
+        )
+        needs_gesture = any(ep.gesture is not None for ep in demos + tests)
+        enc.fit(speech_waves, demos[0].sample_rate, gesture_episode if needs_gesture else None)
+    else:
+        enc = default_encoder(spec.framings, spec.seed).fit(
+            [ep.audio for ep in demos],
+            demos[0].sample_rate,
+            [ep.gesture for ep in demos if ep.gesture is not None],
+        )
     cd, ct = enc.transform(demos), enc.transform(tests)
     t1 = time.perf_counter()
     learner = Learner(spec.framings, variant, random_state=spec.seed, **learner_kwargs)
@@ -99,6 +113,29 @@ def learn(
         ct,
         selected,
         {"perception": t1 - t0, "learning": t2 - t1},
+    )
+
+
+def default_encoder(framings, seed) -> ContextEncoder:
+    """The default learner's context encoder, to be fitted on the demonstrations.
+
+    Prototype counts are upper bounds (every perceived sequence is a prototype when
+    there are fewer). The kernel width is the largest distance from a perceived
+    sequence to its nearest other one (quantile 1 of the nearest-neighbour
+    distances): every perception of a kind the learner saw then lies within one
+    width of a prototype. Measured on experiment 2, seeds 0-9, the learner's own
+    groups, selection of tasks 1-6: quantile 0.5 0.988, 0.75 0.992, 0.9 0.992,
+    1.0 0.996 (docs/learners.md, "Perception").
+    """
+    return ContextEncoder(
+        SPEECH_PROTOTYPES["default"],
+        GESTURE_PROTOTYPES["default"],
+        framings,
+        seed,
+        absent_gesture="still",
+        width="neighbour",
+        quantile=1.0,
+        at_most=True,
     )
 
 

@@ -41,8 +41,13 @@ FRAMING_COMPLEXITY = {
 #: Speech prototypes per learner: the paper's 3-D projection merges word means
 #: within 0.03 of each other; 16 prototypes separate them (reference notes:
 #: leave-one-out 1-NN 0.71-0.91 in 3-D, 0.98 in 16-D).
+#: The default learner fits them on the demonstrations' own perceptions, and the
+#: counts are upper bounds there (fewer sequences: all are prototypes); 16 gesture
+#: prototypes give every gesture kind demonstrated its own (experiment 2 has 8
+#: gestures, all prototypes: selection of tasks 1-6 0.996 vs 0.904 with the 3
+#: independent ones, seeds 0-9, docs/learners.md).
 SPEECH_PROTOTYPES = {"paper": 3, "default": 16}
-GESTURE_PROTOTYPES = {"paper": 3, "default": 3}
+GESTURE_PROTOTYPES = {"paper": 3, "default": 16}
 
 #: An object moved this far (paper units) by a demonstration means the teacher's
 #: hand touched it: the group's reproductions then lower the hand to the object.

@@ -36,6 +36,14 @@ class ContextEncoder:
         that is not a concatenation (a concatenation repeats its parts).
     random_state : int or None
         Seeds the prototype search and the "no gesture" points.
+    absent_gesture : {"random", "still"}
+        What an episode without a gesture is perceived as. ``"random"`` (the
+        paper's): a random point of the unit cube. ``"still"``: the hand did not
+        move, a path with no shape (:func:`gesture_features` of one point), projected
+        like any other gesture -- every such episode gets the same features.
+    width, quantile, at_most
+        Passed to both :class:`PrototypeProjector` (the kernel-width rule and
+        whether the prototype counts are upper bounds).
     """
 
     def __init__(
@@ -44,11 +52,28 @@ class ContextEncoder:
         n_gesture_prototypes: int = 3,
         framings: Sequence[str] = ("robot",),
         random_state=None,
+        absent_gesture: str = "random",
+        width: str = "prototype",
+        quantile: float = 0.5,
+        at_most: bool = False,
     ) -> None:
         self.n_speech_prototypes = n_speech_prototypes
         self.n_gesture_prototypes = n_gesture_prototypes
         self.framings = tuple(framings)
         self.random_state = random_state
+        self.absent_gesture = absent_gesture
+        self.width = width
+        self.quantile = quantile
+        self.at_most = at_most
+
+    def _projector(self, n_prototypes: int) -> PrototypeProjector:
+        return PrototypeProjector(
+            n_prototypes,
+            random_state=self.random_state,
+            width=self.width,
+            quantile=self.quantile,
+            at_most=self.at_most,
+        )
 
     def fit(
         self,
@@ -56,22 +81,26 @@ class ContextEncoder:
         sample_rate: int,
         gesture_episode: Sequence[np.ndarray] | None = None,
     ) -> ContextEncoder:
-        self.speech_ = PrototypeProjector(self.n_speech_prototypes, random_state=self.random_state)
+        """Fit the speech prototypes on ``speech_episode`` (waves), the gesture ones on
+        ``gesture_episode`` (paths; None or empty: the context has no gesture part)."""
+        if self.absent_gesture not in ("random", "still"):
+            raise ValueError(f"absent_gesture must be 'random' or 'still': {self.absent_gesture!r}")
+        self.speech_ = self._projector(self.n_speech_prototypes)
         self.speech_.fit([mfcc(w, sample_rate) for w in speech_episode])
         self.gesture_ = None
         if gesture_episode:
-            self.gesture_ = PrototypeProjector(
-                self.n_gesture_prototypes, random_state=self.random_state
-            ).fit([gesture_features(g) for g in gesture_episode])
+            self.gesture_ = self._projector(self.n_gesture_prototypes).fit(
+                [gesture_features(g) for g in gesture_episode]
+            )
         self.start_framings_ = [f for f in self.framings if not get_framing(f).concat]
         if "robot" not in self.start_framings_:
             self.start_framings_.insert(0, "robot")
         names = ["object.x", "object.y"]
         for f in self.start_framings_:
             names += [f"start@{f}.x", f"start@{f}.y"]
-        names += [f"speech.{i}" for i in range(self.n_speech_prototypes)]
+        names += [f"speech.{i}" for i in range(len(self.speech_.prototypes_))]
         if self.gesture_ is not None:
-            names += [f"gesture.{i}" for i in range(self.n_gesture_prototypes)]
+            names += [f"gesture.{i}" for i in range(len(self.gesture_.prototypes_))]
         self.names_ = names
         return self
 
@@ -82,15 +111,7 @@ class ContextEncoder:
         speech = self.speech_.transform(sounds)
         gest = None
         if self.gesture_ is not None:
-            gest = np.empty((len(episodes), self.n_gesture_prototypes))
-            made = [i for i, ep in enumerate(episodes) if ep.gesture is not None]
-            if made:
-                gest[made] = self.gesture_.transform(
-                    [gesture_features(episodes[i].gesture) for i in made]
-                )
-            for i, ep in enumerate(episodes):
-                if ep.gesture is None:
-                    gest[i] = self.no_gesture(ep.id)
+            gest = self._gestures(episodes)
         for i, ep in enumerate(episodes):
             obj, start = np.asarray(ep.object, float), np.asarray(ep.start, float)
             parts = [obj]
@@ -102,6 +123,23 @@ class ContextEncoder:
             rows.append(np.concatenate(parts))
         return np.asarray(rows)
 
+    def _gestures(self, episodes) -> np.ndarray:
+        """Gesture features (n, n_gesture_prototypes); see ``absent_gesture``."""
+        gest = np.empty((len(episodes), len(self.gesture_.prototypes_)))
+        still = np.zeros((1, 2))
+        if self.absent_gesture == "still":
+            paths = [still if ep.gesture is None else ep.gesture for ep in episodes]
+            return self.gesture_.transform([gesture_features(p) for p in paths])
+        made = [i for i, ep in enumerate(episodes) if ep.gesture is not None]
+        if made:
+            gest[made] = self.gesture_.transform(
+                [gesture_features(episodes[i].gesture) for i in made]
+            )
+        for i, ep in enumerate(episodes):
+            if ep.gesture is None:
+                gest[i] = self.no_gesture(ep.id)
+        return gest
+
     def no_gesture(self, episode_id: str) -> np.ndarray:
         """A random point of the gesture space when the teacher makes no gesture.
 
@@ -111,4 +149,4 @@ class ContextEncoder:
         """
         key = [int.from_bytes(episode_id.encode(), "little") % (2**32)]
         rng = np.random.default_rng(np.random.SeedSequence([self.random_state or 0, 7, *key]))
-        return rng.uniform(0.0, 1.0, self.n_gesture_prototypes)
+        return rng.uniform(0.0, 1.0, len(self.gesture_.prototypes_))

@@ -94,10 +94,23 @@ class PrototypeProjector:
         uses 3; 8-16 separate more words).
     sigma : float, optional
         Kernel width in DTW-distance units. If None it is learned in :meth:`fit`
-        as the median, over the fitted sequences that are not prototypes, of the
-        DTW distance to their nearest prototype: a typical within-cluster distance,
+        by the ``width`` rule.
+    width : {"prototype", "neighbour"}
+        How :meth:`fit` learns sigma. ``"prototype"`` (the paper learner's): the
+        median, over the fitted sequences that are not prototypes, of the DTW
+        distance to their nearest prototype -- a typical within-cluster distance,
         so a sequence like the episode's gets features around exp(-1) for its own
-        prototype, and the features do not saturate at 0 or 1.
+        prototype. It needs sequences that are not prototypes. ``"neighbour"``:
+        the ``quantile`` of every fitted sequence's distance to its nearest other
+        fitted sequence (positive distances only), defined however many of the
+        sequences are prototypes -- the scale at which two perceptions count as
+        alike (see :data:`gavagai.perception.context` for the measurement).
+    quantile : float
+        Quantile in (0, 1] of the ``"neighbour"`` rule.
+    at_most : bool
+        If True, ``n_prototypes`` is an upper bound: with fewer sequences, every
+        sequence is a prototype (a learner fitting on what it perceived cannot
+        ask for more). If False, fewer sequences than prototypes is an error.
     n_init : int
         k-medoids restarts; the one with the lowest total distance is kept.
     random_state : int, numpy.random.Generator or None
@@ -123,36 +136,54 @@ class PrototypeProjector:
         sigma: float | None = None,
         random_state=None,
         n_init: int = 10,
+        width: str = "prototype",
+        quantile: float = 0.5,
+        at_most: bool = False,
     ) -> None:
         self.n_prototypes = n_prototypes
         self.sigma = sigma
         self.random_state = random_state
         self.n_init = n_init
+        self.width = width
+        self.quantile = quantile
+        self.at_most = at_most
 
     def fit(self, sequences: Sequence[np.ndarray], y=None) -> PrototypeProjector:
-        """Find the prototypes (and sigma) on an independent episode of sequences."""
+        """Find the prototypes (and sigma) among ``sequences``."""
         seqs = [np.asarray(s, dtype=np.float64) for s in sequences]
-        if len(seqs) < self.n_prototypes:
-            raise ValueError(
-                f"need at least {self.n_prototypes} sequences to find as many prototypes"
-            )
+        k = min(self.n_prototypes, len(seqs)) if self.at_most else self.n_prototypes
+        if not seqs or len(seqs) < k:
+            raise ValueError(f"need at least {max(k, 1)} sequences to find as many prototypes")
         dist = pairwise_dtw(seqs)
         rng = np.random.default_rng(self.random_state)
-        idx, inertia = k_medoids(dist, self.n_prototypes, rng, n_init=self.n_init)
+        idx, inertia = k_medoids(dist, k, rng, n_init=self.n_init)
         self.prototype_indices_ = idx
         self.prototypes_ = [seqs[i].copy() for i in idx]
         self.inertia_ = inertia
         self.n_features_in_ = 1 if seqs[0].ndim == 1 else seqs[0].shape[1]
         if self.sigma is None:
-            others = np.setdiff1d(np.arange(len(seqs)), idx)
-            nearest = dist[np.ix_(others, idx)].min(axis=1) if others.size else np.zeros(0)
-            positive = nearest[nearest > 0]
-            self.sigma_ = float(np.median(positive)) if positive.size else 1.0
+            self.sigma_ = self._learned_width(dist, idx)
         else:
             if not self.sigma > 0:
                 raise ValueError(f"sigma must be positive, got {self.sigma}")
             self.sigma_ = float(self.sigma)
         return self
+
+    def _learned_width(self, dist: np.ndarray, idx: np.ndarray) -> float:
+        """Sigma from the fitted sequences' distances (the ``width`` rule); 1 if none."""
+        if self.width == "prototype":
+            others = np.setdiff1d(np.arange(len(dist)), idx)
+            nearest = dist[np.ix_(others, idx)].min(axis=1) if others.size else np.zeros(0)
+            positive = nearest[nearest > 0]
+            return float(np.median(positive)) if positive.size else 1.0
+        if self.width != "neighbour":
+            raise ValueError(f"width must be 'prototype' or 'neighbour', got {self.width!r}")
+        if not 0 < self.quantile <= 1:
+            raise ValueError(f"quantile must be in (0, 1], got {self.quantile}")
+        d = dist + np.diag(np.full(len(dist), np.inf))
+        nearest = d.min(axis=1)
+        positive = nearest[np.isfinite(nearest) & (nearest > 0)]
+        return float(np.quantile(positive, self.quantile)) if positive.size else 1.0
 
     def distances(self, sequences: Sequence[np.ndarray]) -> np.ndarray:
         """DTW distance of every sequence to every prototype, shape (n, n_prototypes)."""
