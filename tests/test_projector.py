@@ -156,3 +156,28 @@ def test_gesture_features_direction_and_degenerate_paths():
     assert gesture_features(path, n_points=16).shape == (16, 2)
     with pytest.raises(ValueError):
         gesture_features(np.zeros(5))
+
+
+@pytest.mark.parametrize("q", [0.5, 1.0])
+def test_neighbour_width_is_a_quantile_of_nearest_neighbour_distances(episode, q):
+    seqs, _ = episode
+    proj = PrototypeProjector(3, width="neighbour", quantile=q, random_state=0).fit(seqs)
+    d = pairwise_dtw(seqs)
+    np.fill_diagonal(d, np.inf)
+    assert proj.sigma_ == pytest.approx(float(np.quantile(d.min(axis=1), q)))
+
+
+def test_at_most_makes_every_sequence_a_prototype_when_there_are_few(episode):
+    seqs, _ = episode
+    proj = PrototypeProjector(16, width="neighbour", quantile=1.0, at_most=True).fit(seqs[:5])
+    assert sorted(proj.prototype_indices_.tolist()) == [0, 1, 2, 3, 4]
+    z = proj.transform(seqs[:5])
+    np.testing.assert_allclose(np.diag(z), 1.0)
+    # width = the largest nearest-neighbour distance: each sequence has a feature
+    # >= exp(-1) for another prototype than its own
+    off = z - np.eye(5)
+    assert np.all(off.max(axis=1) >= np.exp(-1) - 1e-12)
+    with pytest.raises(ValueError, match="at least 16"):
+        PrototypeProjector(16).fit(seqs[:5])
+    with pytest.raises(ValueError, match="width"):
+        PrototypeProjector(3, width="median").fit(seqs)
