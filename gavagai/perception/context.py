@@ -6,7 +6,9 @@ them into one vector: the object's position; the hand's start seen in every
 candidate framing (as the paper's posH_f: "perceived in several systems of
 coordinates"), so that a trigger such as "the hand starts far from (0, 0)" is a
 plain coordinate in a start-to-target framing; the sound through MFCC + DTW to
-speech prototypes; the gesture through DTW to gesture prototypes. It is *not*
+speech prototypes; the gesture through DTW to gesture prototypes (fitted on
+independent episodes for the paper learner, on the demonstrations' own sounds and
+gestures for the default one: ``gavagai.experiment.default_encoder``). It is *not*
 told which part is linguistic: downstream code sees only a matrix, and the
 column names exist for the report's figures.
 """

@@ -3,7 +3,11 @@
 The paper's learner cannot feed a raw speech wave or gesture path to its context
 models, so it describes each one by its similarity to a few prototype sequences,
 found by a k-means variant under DTW on an independent episode (one the
-experiment's words or gestures do not occur in). :class:`PrototypeProjector` does
+experiment's words or gestures do not occur in). The default learner finds them
+instead among what it perceived in the demonstrations, with a kernel width from
+the same perceptions (``width="neighbour"``, docs/learners.md "Perception"), so
+that kinds outside any fixed set do not all land far from every prototype.
+:class:`PrototypeProjector` does
 this for any kind of sequence: MFCC frames (T, 13) for speech, normalised paths
 (T, 2) from :func:`gesture_features` for gestures.
 
