@@ -6,8 +6,9 @@ the paper's framings, so the issue's goals are over tasks 1-6. This runs
 learner, selection and reproduction over all tests and over the tests of the tasks
 not named in ``--exclude``, then the means.
 
-Run: ``python benchmarks/sweep_selection.py experiments/exp2.toml 0-9 OUT --exclude 7-reach``
-(about 1 minute a seed on 2 cores).
+Run from the repository root (about 1 minute a seed on 2 cores)::
+
+    PYTHONPATH=. python benchmarks/sweep_selection.py experiments/exp2.toml 0-9 OUT --exclude 7-reach
 """
 
 from __future__ import annotations
@@ -52,8 +53,8 @@ def main() -> None:
     for seed in range(a, b + 1):
         s = dataclasses.replace(spec, seed=seed)
         rep = run_experiment(s, args.out / f"seed_{seed}", video=False, show_progress=False)
-        other = "paper" if rep["learner"] == "default" else "default"
-        row = {"seed": seed, rep["learner"]: summary(rep, set(args.exclude))}
+        other = "paper" if s.learner == "default" else "default"
+        row = {"seed": seed, s.learner: summary(rep, set(args.exclude))}
         row[other] = summary(rep[other], set(args.exclude))
         rows.append(row)
         print(json.dumps(row), flush=True)
