@@ -8,7 +8,8 @@ not named in ``--exclude``, then the means.
 
 Run from the repository root (about 1 minute a seed on 2 cores)::
 
-    PYTHONPATH=. python benchmarks/sweep_selection.py experiments/exp2.toml 0-9 OUT --exclude 7-reach
+    PYTHONPATH=. python benchmarks/sweep_selection.py experiments/exp2.toml 0-9 OUT \
+        --exclude 7-reach
 """
 
 from __future__ import annotations
