@@ -13,7 +13,7 @@ import numpy as np
 
 from gavagai.body.env import make_environment
 from gavagai.body.run import BodyRun, replay
-from gavagai.learning.learner import GESTURE_PROTOTYPES, SPEECH_PROTOTYPES, Demonstration, Learner
+from gavagai.learning.learner import Demonstration, Learner
 from gavagai.learning.presets import get_learner
 from gavagai.perception.context import ContextEncoder
 from gavagai.teacher.demos import Episode, speech_episode
@@ -79,16 +79,19 @@ def learn(
     gesture_episode: list[np.ndarray] | None,
     **learner_kwargs,
 ) -> LearnerResult:
-    """Perception of the context, then the learner, then group selection for the tests."""
+    """Perception of the context, then the learner, then group selection for the tests.
+
+    How a learner perceives is its preset's (:mod:`gavagai.learning.presets`): the
+    paper learner fits its prototypes on the independent episodes (``speech_waves``,
+    ``gesture_episode``); the default learner on what it perceived in the
+    demonstrations (never their labels, never the tests).
+    """
     t0 = time.perf_counter()
-    enc = ContextEncoder(
-        SPEECH_PROTOTYPES[variant], GESTURE_PROTOTYPES[variant], spec.framings, spec.seed
-    )
-    needs_gesture = any(ep.gesture is not None for ep in demos + tests)
-    enc.fit(speech_waves, demos[0].sample_rate, gesture_episode if needs_gesture else None)
+    preset = get_learner(variant)
+    enc = preset.perceive(spec.framings, spec.seed, demos, tests, speech_waves, gesture_episode)
     cd, ct = enc.transform(demos), enc.transform(tests)
     t1 = time.perf_counter()
-    learner = get_learner(variant).make(spec.framings, random_state=spec.seed, **learner_kwargs)
+    learner = preset.make(spec.framings, random_state=spec.seed, **learner_kwargs)
     learner.fit(cd, demonstrations(demos))
     t2 = time.perf_counter()
     selected = learner.select(ct) if len(tests) else np.zeros(0, int)  # tests_per_task = 0
