@@ -136,7 +136,7 @@ def write_plots(folder: Path, runs: list[dict]) -> list[str]:
     names = []
     for m in METRICS:
         with _style():
-            fig = _new_figure(max(4.0, 1.1 * len(keys) + 1.5), 3.4)
+            fig = _new_figure(max(5.0, 1.3 * len(keys) + 1.5), 3.6)
             ax = fig.add_subplot(1, 1, 1)
             for i, k in enumerate(keys):
                 v = [x for x in cells[k][m].values() if x is not None]
@@ -154,7 +154,7 @@ def write_plots(folder: Path, runs: list[dict]) -> list[str]:
                     )
             ax.set_xticks(range(len(keys)), ["\n".join(k) for k in keys], fontsize=7)
             ax.set_ylabel(m)
-            ax.set_title(f"{m}: seeds (dots), mean and 95 % interval (red)")
+            ax.set_title(f"{m}: one dot per seed; mean and 95 % interval in red", fontsize=9)
             name = f"plots/{m}.png"
             _save(fig, folder / name, 110)
             names.append(name)
