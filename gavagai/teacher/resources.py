@@ -51,19 +51,23 @@ MAX_VIDEO_BYTES = 2 * 1024**3
 _BODY_BYTES_PER_S = 345e3
 _FRAME_FACTOR = 2.3
 _RAMPS_S = 1.5  # the start and stop ramps, at most 0.75 s each
-# Wall time per estimated second (demo_seconds) and per episode, from the exp1 run
-# with --no-video (seed 0, 20 demonstrations, 20 tests, this 2-core machine shared by
-# other jobs; report.json timing_s): teacher and replay 21.2 s for 291 estimated
-# demonstration seconds; perception and learning 8.6 s; reproduction 45.0 + 27.3 s
-# for 2 x 291 estimated test seconds; figures 77.9 s for 40 episodes. Video frames:
-# 47 ms at 240x240 and 104 ms at 480x480 (render_frames, same machine).
-_REPLAY_WALL_PER_S = 0.073
-_LEARN_FIXED_S = 8.0
-_LEARN_PER_PAIR_S = 8.2e-4  # similarity of one pair of demonstrations, both learners
-_REPRO_WALL_PER_S = 0.124
-_FIGURES_PER_EPISODE_S = 1.95
-_FRAME_WALL_S = 0.028
-_PIXEL_WALL_S = 3.3e-7
+# Wall time per estimated second (demo_seconds) and per episode, from exp1 seed 0
+# (20 demonstrations, 20 tests, 291 estimated seconds of each) with the numba
+# controller, this 2-core machine otherwise quiet (report.json timing_s):
+# `gavagai run experiments/exp1.toml --no-video`: teacher and replay 1.95 s,
+# perception and learning 2.1 s, reproduction 3.5 + 1.9 s, figures 12.2 s (40
+# episodes), 21.7 s in all; with videos (480x480, 20 fps, about 5,800 frames)
+# figures and videos 158 s, so 25 ms a frame at 480x480, split between a fixed and
+# a per-pixel part as render_frames measured it (47 ms at 240x240, 104 ms at 480x480
+# under load). Similarity of one pair, both learners: about 1.8e-4 s at N = 1000
+# (benchmarks/bench_scale.py: 36 s + 92 s of similarity, 47 s + 5 s of grouping).
+_REPLAY_WALL_PER_S = 0.0067
+_LEARN_FIXED_S = 2.0
+_LEARN_PER_PAIR_S = 1.8e-4
+_REPRO_WALL_PER_S = 0.0092
+_FIGURES_PER_EPISODE_S = 0.31
+_FRAME_WALL_S = 0.0068
+_PIXEL_WALL_S = 8.0e-8
 
 
 def _length(task) -> tuple[float, float]:
