@@ -225,14 +225,27 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
+#: Signals received: an exception raised inside a C callback (eSpeak NG's, through
+#: ctypes) is printed and dropped by Python, so code after such calls re-raises it.
+_pending: list[int] = []
+
+
 def _raise_interrupted(signum, frame) -> None:
     # Ignore further signals while unwinding, so cleanup is not interrupted.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _pending.append(signum)
     raise Interrupted(signum)
+
+
+def raise_if_interrupted() -> None:
+    """Raise :class:`Interrupted` for a signal whose exception a C callback swallowed."""
+    if _pending:
+        raise Interrupted(_pending[0])
 
 
 def install_interrupt_handlers() -> None:
     """SIGINT and SIGTERM raise :class:`Interrupted` in the main thread."""
+    _pending.clear()
     signal.signal(signal.SIGINT, _raise_interrupted)
     signal.signal(signal.SIGTERM, _raise_interrupted)

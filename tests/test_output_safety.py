@@ -223,3 +223,26 @@ def test_no_tests_is_a_run_that_learns_and_says_so(spec, tmp_path):
     assert sec["grouping"]["tasks_recovered"] == 2
     assert sec["selection_accuracy"] is None and sec["reproduction"]["n"] == 0
     assert "group selection | - |" in (out / "report.md").read_text()
+
+
+def test_a_signal_during_speech_synthesis_is_not_swallowed():
+    """eSpeak NG calls back into Python through ctypes, where an exception is printed
+    and dropped: the interrupt must still stop the program after the C call."""
+    import threading
+
+    from gavagai.teacher.speech import synthesize
+
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    io.install_interrupt_handlers()
+    text = "a long sentence for the synthesiser to say, " * 20
+    try:
+        timer = threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGTERM))
+        timer.start()
+        with pytest.raises(io.Interrupted):
+            end = time.monotonic() + 30
+            while time.monotonic() < end:
+                synthesize(text)
+        timer.join()
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
