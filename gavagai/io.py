@@ -225,9 +225,9 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
-#: Signals received: an exception raised inside a C callback (eSpeak NG's, through
-#: ctypes) is printed and dropped by Python, so code after such calls re-raises it.
+#: Signals received, and how deep we are in C code that calls back into Python.
 _pending: list[int] = []
+_deferring = [0]
 
 
 def _raise_interrupted(signum, frame) -> None:
@@ -235,13 +235,30 @@ def _raise_interrupted(signum, frame) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _pending.append(signum)
-    raise Interrupted(signum)
+    if not _deferring[0]:
+        raise Interrupted(signum)
 
 
 def raise_if_interrupted() -> None:
-    """Raise :class:`Interrupted` for a signal whose exception a C callback swallowed."""
+    """Raise :class:`Interrupted` for a signal received while interrupts were deferred."""
     if _pending:
         raise Interrupted(_pending[0])
+
+
+@contextlib.contextmanager
+def deferred_interrupts() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM while C code calls back into Python, then raise.
+
+    An exception raised inside a ctypes callback (eSpeak NG's) is printed with a
+    traceback and dropped by Python; the signal is recorded instead and raised as
+    :class:`Interrupted` as soon as the C call has returned.
+    """
+    _deferring[0] += 1
+    try:
+        yield
+    finally:
+        _deferring[0] -= 1
+    raise_if_interrupted()
 
 
 def install_interrupt_handlers() -> None:

@@ -225,9 +225,10 @@ def test_no_tests_is_a_run_that_learns_and_says_so(spec, tmp_path):
     assert "group selection | - |" in (out / "report.md").read_text()
 
 
-def test_a_signal_during_speech_synthesis_is_not_swallowed():
+def test_a_signal_during_speech_synthesis_is_not_swallowed(capfd):
     """eSpeak NG calls back into Python through ctypes, where an exception is printed
-    and dropped: the interrupt must still stop the program after the C call."""
+    and dropped: the interrupt must still stop the program after the C call, and
+    print no traceback."""
     import threading
 
     from gavagai.teacher.speech import synthesize
@@ -246,3 +247,4 @@ def test_a_signal_during_speech_synthesis_is_not_swallowed():
     finally:
         for s, h in saved.items():
             signal.signal(s, h)
+    assert "Traceback" not in capfd.readouterr().err

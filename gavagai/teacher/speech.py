@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from gavagai.errors import InputError
-from gavagai.io import raise_if_interrupted
+from gavagai.io import deferred_interrupts
 
 __all__ = [
     "EXPERIMENT_WORDS",
@@ -310,11 +310,11 @@ def synthesize(
             ):
                 lib.espeak_SetParameter(code, int(value), 0)
             _chunks.clear()
-            status = lib.espeak_Synth(
-                encoded, len(encoded), 0, _POS_CHARACTER, 0, _CHARS_UTF8 | _PHONEMES, None, None
-            )
-            lib.espeak_Synchronize()
-            raise_if_interrupted()  # a signal during the C callback was swallowed there
+            with deferred_interrupts():  # the synth calls back into Python (ctypes)
+                status = lib.espeak_Synth(
+                    encoded, len(encoded), 0, _POS_CHARACTER, 0, _CHARS_UTF8 | _PHONEMES, None, None
+                )
+                lib.espeak_Synchronize()
             if status != _EE_OK:
                 raise RuntimeError(f"eSpeak NG could not say {text!r} (status {status})")
             samples = np.concatenate(_chunks) if _chunks else np.zeros(0, np.int16)
