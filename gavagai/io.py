@@ -234,15 +234,19 @@ def _raise_interrupted(signum, frame) -> None:
     # Ignore further signals while unwinding, so cleanup is not interrupted.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    _pending.append(signum)
-    if not _deferring[0]:
+    if _deferring[0]:
+        _pending.append(signum)
+    else:
         raise Interrupted(signum)
 
 
 def raise_if_interrupted() -> None:
-    """Raise :class:`Interrupted` for a signal received while interrupts were deferred."""
+    """Raise :class:`Interrupted` for a signal received while interrupts were deferred
+    (once: the signal is consumed)."""
     if _pending:
-        raise Interrupted(_pending[0])
+        signum = _pending[0]
+        _pending.clear()
+        raise Interrupted(signum)
 
 
 @contextlib.contextmanager

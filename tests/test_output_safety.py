@@ -248,3 +248,4 @@ def test_a_signal_during_speech_synthesis_is_not_swallowed(capfd):
         for s, h in saved.items():
             signal.signal(s, h)
     assert "Traceback" not in capfd.readouterr().err
+    synthesize("and after it, speech works again")  # the signal was consumed once
