@@ -28,3 +28,12 @@ class RenderingUnavailable(RuntimeError):
 
 class OutOfReach(ValueError):
     """A hand position the arm cannot reach with its joints clear of their limits."""
+
+
+def bad_argument(field: str, problem: str) -> ValueError:
+    """An internal argument check failed: a bug in the caller, not user input.
+
+    Raised as a plain :class:`ValueError`, so the command line shows its traceback
+    and exits 1 instead of printing it as a refusal of the user's input.
+    """
+    return ValueError(f"{field}: {problem}")

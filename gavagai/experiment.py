@@ -14,7 +14,7 @@ import numpy as np
 from gavagai.body.env import make_environment
 from gavagai.body.run import BodyRun, replay
 from gavagai.learning.learner import Demonstration, Learner
-from gavagai.learning.presets import get_learner
+from gavagai.learning.presets import get_learner, make_learner
 from gavagai.perception.context import ContextEncoder
 from gavagai.teacher.demos import Episode, speech_episode
 from gavagai.teacher.spec import ExperimentSpec
@@ -91,7 +91,7 @@ def learn(
     enc = preset.perceive(spec.framings, spec.seed, demos, tests, speech_waves, gesture_episode)
     cd, ct = enc.transform(demos), enc.transform(tests)
     t1 = time.perf_counter()
-    learner = preset.make(spec.framings, random_state=spec.seed, **learner_kwargs)
+    learner = make_learner(variant, spec.framings, spec.seed, **learner_kwargs)
     learner.fit(cd, demonstrations(demos))
     t2 = time.perf_counter()
     selected = learner.select(ct) if len(tests) else np.zeros(0, int)  # tests_per_task = 0

@@ -13,7 +13,6 @@ alone: results do not depend on the number of workers or on the order jobs end.
 from __future__ import annotations
 
 import hashlib
-import inspect
 import itertools
 import json
 import re
@@ -28,8 +27,6 @@ from gavagai.errors import InputError
 #: ``--set`` keys: ``learner.PARAM`` (the spec's learner), ``learner.NAME.PARAM``
 #: (a named learner), or ``spec.KEY[.SUB]`` (any spec key, checked by the loader).
 SET_KEY = re.compile(r"(learner|spec)(\.[A-Za-z_][A-Za-z0-9_]*)+")
-#: Learner parameters a sweep may not set (they are the run's, not the learner's).
-_FIXED_PARAMS = {"self", "framings", "variant", "random_state", "grouping"}
 
 
 @dataclass(frozen=True)
@@ -100,7 +97,7 @@ def expand(spec_paths: list[Path], seeds: list[int], sets: list[str]) -> list[Jo
         for setting in grid:
             spec = job_spec(text, str(path), 0, setting)  # refuses bad spec keys and values
             for name, params in learner_params(spec, setting).items():
-                check_learner_params(name, params)
+                check_learner_params(name, params, spec.framings)
             jobs += [Job(str(path), text, spec.name, s, setting) for s in seeds]
     return jobs
 
@@ -150,18 +147,23 @@ def learner_params(spec, setting) -> dict[str, dict]:
     return out
 
 
-def check_learner_params(name: str, params: dict) -> None:
-    from gavagai.learning.learner import Learner
-    from gavagai.learning.presets import LEARNERS
+def check_learner_params(name: str, params: dict, framings=("robot",)) -> None:
+    """Refuse an unknown learner, a parameter it does not have, or a value its parts
+    refuse (the learner is built once with them, before any run starts)."""
+    from gavagai.learning.presets import LEARNERS, make_learner
 
     if name not in LEARNERS:
         raise InputError(None, "--set", f"learner.{name}: no such learner ({sorted(LEARNERS)})")
-    known = set(inspect.signature(Learner.__init__).parameters) - _FIXED_PARAMS
+    known = LEARNERS[name].params()
     for p in params:
         if p not in known:
             raise InputError(
-                None, "--set", f"learner.{p}: not a learner parameter ({sorted(known)})"
+                None, "--set", f"learner.{name}.{p}: not a parameter of it ({sorted(known)})"
             )
+    try:
+        make_learner(name, framings, 0, **params)
+    except (TypeError, ValueError) as exc:
+        raise InputError(None, "--set", f"learner.{name}: {exc}") from None
 
 
 # --------------------------------------------------------------------------- one job

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gavagai.learning.learner import Demonstration, Learner
+from gavagai.learning.learner import Demonstration
+from gavagai.learning.presets import make_learner
 from gavagai.teacher.responses import response_path
 from gavagai.teacher.spec import parse_spec
 
@@ -106,7 +107,7 @@ def framing_per_task(learner, truth):
 def right_tasks(framings, seed, goals):
     """Tasks grouped exactly and given their true framing, by the default learner."""
     s, demos, truth = teacher_demos(seed, None if "start-object" in framings else "push-from-start")
-    learner = Learner(framings, "default", random_state=seed, goals=goals)
+    learner = make_learner("default", framings, seed, goals=goals)
     learner.fit(np.zeros((len(demos), 1)), demos)
     true = {t.name: t.framing for t in s.tasks}
     return {(seed, t) for t, f in framing_per_task(learner, truth).items() if f == true[t]}, true
@@ -129,7 +130,7 @@ def test_seeing_goals_rights_framings_and_breaks_none(framings):
 def test_the_tightest_framing_of_a_reach_is_its_target():
     """Reaches to the object are tightest where they end, in the object frame."""
     _, demos, truth = teacher_demos(1, "push-from-start")
-    learner = Learner(("robot", "object", "start"), "default", random_state=0)
+    learner = make_learner("default", ("robot", "object", "start"), 0)
     learner.fit(np.zeros((len(demos), 1)), demos)
     tightest = {}
     for g in range(learner.n_groups_):

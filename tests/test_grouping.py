@@ -353,10 +353,12 @@ def test_tasks_recovered_counts_exact_groups_only():
         np.array([[[0.0, np.nan], [np.nan, 0.0]]]),
     ],
 )
-def test_bad_delta_raises_input_error(delta):
+def test_bad_delta_is_an_internal_error(delta):
+    """A malformed Delta is our code's bug: a plain ValueError (traceback, exit 1)."""
     for est in (PaperGrouping(), DefaultGrouping()):
-        with pytest.raises(InputError):
+        with pytest.raises(ValueError) as err:
             est.fit(delta)
+        assert not isinstance(err.value, InputError)
 
 
 def track_set(labels, spreads, seed=0, n_s=20):
@@ -428,10 +430,10 @@ def test_fast_paper_step_matches_the_reference(seed, per_task, n_outliers, updat
     np.testing.assert_allclose(fast.memberships_, ref.memberships_, rtol=1e-9, atol=1e-12)
 
 
-def test_unknown_paper_implementation_raises_input_error():
-    with pytest.raises(InputError) as err:
+def test_unknown_paper_implementation_is_refused():
+    with pytest.raises(ValueError, match=r"^implementation: ") as err:
         PaperGrouping(implementation="gpu").fit(np.ones((1, 3, 3)) - np.eye(3))
-    assert err.value.field == "implementation"
+    assert not isinstance(err.value, InputError)
 
 
 def test_fast_paper_step_matches_the_reference_with_duplicated_demonstrations():

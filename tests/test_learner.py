@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gavagai.experiment import demonstrations
-from gavagai.learning.learner import SPEECH_PROTOTYPES, Learner
+from gavagai.learning.presets import SPEECH_PROTOTYPES, make_learner
 from gavagai.perception.context import ContextEncoder
 
 pytestmark = pytest.mark.slow
@@ -27,7 +27,7 @@ def contexts(exp1_episodes, exp1_speech_episode, exp1_spec):
 
 
 def fit(variant, cd, demos, framings=("robot", "object", "robot+object")):
-    return Learner(framings, variant, random_state=0).fit(cd, demonstrations(demos))
+    return make_learner(variant, framings, 0).fit(cd, demonstrations(demos))
 
 
 def partition(labels):

@@ -240,10 +240,12 @@ def test_permuting_demonstrations_permutes_the_tensor_exactly():
         ),
     ],
 )
-def test_bad_input_raises_input_error(call, field):
-    with pytest.raises(InputError) as err:
+def test_bad_arguments_are_internal_errors(call, field):
+    """Arrays come from our own code: a bad one is a bug (ValueError, traceback)."""
+    with pytest.raises(ValueError) as err:
         call()
-    assert err.value.field == field
+    assert str(err.value).startswith(f"{field}: ")
+    assert not isinstance(err.value, InputError)
 
 
 # --------------------------------------------------------------------------------

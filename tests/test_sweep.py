@@ -40,7 +40,11 @@ def _refused(capsys, needle):
         (["--seeds", "0-999999999"], "--seeds"),
         (["--set", "max_gap=0.3"], "--set"),
         (["--set", "learner.max_gap"], "--set"),
-        (["--set", "learner.colour=3"], "learner.colour"),
+        (["--set", "learner.colour=3"], "learner.default.colour: not a parameter"),
+        # The paper's learner has no ridge: a parameter is refused, never ignored.
+        (["--set", "learner.paper.reg=0.1"], "learner.paper.reg: not a parameter"),
+        (["--set", "learner.reg=-1"], "reg must be >= 0"),
+        (["--set", "learner.max_gap=0"], "max_gap must be > 0"),
         (["--set", "learner.nobody.reg=3"], "learner.nobody"),
         (["--set", "spec.colour=red"], "colour"),
         (["--set", "spec.demos_per_task=1,4"], "demos_per_task"),

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import mannwhitneyu
 
-from gavagai.errors import InputError
+from gavagai.errors import bad_argument
 from gavagai.learning._membership import joint_membership, log_factor, split_log_xi
 
 __all__ = ["DefaultGrouping", "PaperGrouping", "tasks_recovered"]
@@ -31,13 +31,13 @@ __all__ = ["DefaultGrouping", "PaperGrouping", "tasks_recovered"]
 def _check_delta(delta: np.ndarray) -> np.ndarray:
     d = np.asarray(delta, dtype=float)
     if d.ndim != 3 or d.shape[1] != d.shape[2]:
-        raise InputError(None, "Delta", f"must have shape (F, N, N), got {d.shape}")
+        raise bad_argument("Delta", f"must have shape (F, N, N), got {d.shape}")
     if d.shape[0] < 1 or d.shape[1] < 2:
-        raise InputError(None, "Delta", "need at least one framing and two demonstrations")
+        raise bad_argument("Delta", "need at least one framing and two demonstrations")
     if not np.all(np.isfinite(d)) or np.any(d < 0):
-        raise InputError(None, "Delta", "distances must be finite and non-negative")
+        raise bad_argument("Delta", "distances must be finite and non-negative")
     if not np.allclose(d, np.swapaxes(d, 1, 2)):
-        raise InputError(None, "Delta", "must be symmetric in its last two axes")
+        raise bad_argument("Delta", "must be symmetric in its last two axes")
     return d
 
 
@@ -89,7 +89,7 @@ def tasks_recovered(labels_true: np.ndarray, labels_pred: np.ndarray) -> int:
     y = np.asarray(labels_true)
     p = np.asarray(labels_pred)
     if y.shape != p.shape or y.ndim != 1:
-        raise InputError(None, "labels_pred", f"shape {p.shape} differs from {y.shape}")
+        raise bad_argument("labels_pred", f"shape {p.shape} differs from {y.shape}")
     count = 0
     for task in np.unique(y):
         members = y == task
@@ -263,15 +263,13 @@ class PaperGrouping:
         delta = _check_delta(Delta)
         n = delta.shape[1]
         if self.cutoff <= 0 or self.cutoff > 1:
-            raise InputError(None, "cutoff", f"must be in (0, 1], got {self.cutoff}")
+            raise bad_argument("cutoff", f"must be in (0, 1], got {self.cutoff}")
         if self.implementation not in ("fast", "reference"):
-            raise InputError(
-                None, "implementation", f"must be 'fast' or 'reference': {self.implementation!r}"
+            raise bad_argument(
+                "implementation", f"must be 'fast' or 'reference': {self.implementation!r}"
             )
         if self.update not in ("multiplicative", "printed"):
-            raise InputError(
-                None, "update", f"must be 'multiplicative' or 'printed': {self.update!r}"
-            )
+            raise bad_argument("update", f"must be 'multiplicative' or 'printed': {self.update!r}")
         order = _canonical_order(delta)
         d = delta[:, order][:, :, order]
         gamma = 1.0 / np.maximum(d.min(axis=0), 1e-12)
@@ -472,9 +470,9 @@ class DefaultGrouping:
         delta = _check_delta(Delta)
         n_f, n, _ = delta.shape
         if not 0 < self.theta < 1:
-            raise InputError(None, "theta", f"must be in (0, 1), got {self.theta}")
+            raise bad_argument("theta", f"must be in (0, 1), got {self.theta}")
         if not 0 <= self.alpha < 1:
-            raise InputError(None, "alpha", f"must be in [0, 1), got {self.alpha}")
+            raise bad_argument("alpha", f"must be in [0, 1), got {self.alpha}")
         complexity = self._complexity(n_f)
         tracks = _check_tracks(tracks, n_f, n)
         order = _canonical_order(delta)
@@ -516,7 +514,7 @@ class DefaultGrouping:
             return np.zeros(n_f)
         c = np.asarray(self.framing_complexity, dtype=float)
         if c.shape != (n_f,):
-            raise InputError(None, "framing_complexity", f"needs {n_f} values, got {c.shape}")
+            raise bad_argument("framing_complexity", f"needs {n_f} values, got {c.shape}")
         return c
 
     def _agglomerate(self, w: np.ndarray) -> list[np.ndarray]:

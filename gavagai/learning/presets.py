@@ -8,11 +8,27 @@ default changes and the measurement behind each change.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from gavagai.learning.learner import GESTURE_PROTOTYPES, SPEECH_PROTOTYPES, Learner
+from gavagai.learning.grouping import DefaultGrouping, PaperGrouping
+from gavagai.learning.learner import Learner
+from gavagai.learning.policy import PolicyRecipe
+from gavagai.learning.selection import DiscriminantSelector, GaussianSelector
+from gavagai.learning.similarity import Similarity
 from gavagai.perception.context import ContextEncoder
+
+#: Speech prototypes per learner: the paper's 3-D projection merges word means
+#: within 0.03 of each other; 16 prototypes separate them (reference notes:
+#: leave-one-out 1-NN 0.71-0.91 in 3-D, 0.98 in 16-D).
+#: The default learner fits them on the demonstrations' own perceptions, and the
+#: counts are upper bounds there (fewer sequences: all are prototypes); 16 gesture
+#: prototypes give every gesture kind demonstrated its own (experiment 2 has 8
+#: gestures, all prototypes: selection of tasks 1-6 0.996 vs 0.904 with the 3
+#: independent ones, seeds 0-9, docs/learners.md).
+SPEECH_PROTOTYPES = {"paper": 3, "default": 16}
+GESTURE_PROTOTYPES = {"paper": 3, "default": 16}
 
 #: ``perceive(framings, seed, demos, tests, speech_waves, gesture_episode)``: the
 #: learner's context encoder, fitted. It may read the demonstrations' sounds and
@@ -28,13 +44,23 @@ class LearnerPreset:
     make: Callable[..., Learner]
     perceive: Perceive
 
+    def params(self) -> dict[str, object]:
+        """The parameters a user may set (``--set learner.NAME.X``) and their defaults:
+        the factory's keyword-only parameters. Anything else is refused."""
+        sig = inspect.signature(self.make).parameters.values()
+        return {p.name: p.default for p in sig if p.kind is p.KEYWORD_ONLY}
+
 
 LEARNERS: dict[str, LearnerPreset] = {}
 
 
 def register_learner(name: str, doc: str, perceive: Perceive):
     """Decorator: ``@register_learner("mine", "what it changes", perceive)`` on a
-    factory ``(framings, random_state, **params) -> Learner``."""
+    factory ``(framings, random_state=None, *, PARAM=default, ...) -> Learner``.
+
+    The factory's keyword-only parameters are the learner's documented
+    parameters; a parameter the factory does not take is refused, never ignored.
+    """
 
     def add(make: Callable[..., Learner]) -> Callable[..., Learner]:
         if name in LEARNERS:
@@ -97,10 +123,66 @@ def default_encoder(framings, seed) -> ContextEncoder:
     "from the demonstrations",
     default_perceive,
 )
-def default_learner(framings, random_state=None, **params) -> Learner:
-    return Learner(framings, "default", random_state=random_state, **params)
+def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
+    framings,
+    random_state=None,
+    *,
+    n_neighbors: int = 20,
+    n_components: int = 2,
+    reg: float = 0.05,
+    max_gap: float | None = 0.5,
+    duration_margin: float = 1.3,
+    theta: float = 0.5,
+    alpha: float = 0.01,
+    goals: bool = True,
+    policy: str = "default",
+) -> Learner:
+    """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
+    paper's policy recipe on the same groups, to measure that stage alone; see
+    :class:`~gavagai.learning.similarity.Similarity`,
+    :class:`~gavagai.learning.grouping.DefaultGrouping` and
+    :class:`~gavagai.learning.policy.PolicyRecipe` for the others."""
+    if policy not in ("default", "paper"):
+        raise ValueError(f"policy must be 'default' or 'paper', got {policy!r}")
+    recipe = (
+        PolicyRecipe.paper(n_neighbors, n_components)
+        if policy == "paper"
+        else PolicyRecipe(n_neighbors, n_components, reg, duration_margin=duration_margin)
+    )
+    return Learner(
+        framings,
+        similarity=Similarity("max", max_gap),
+        grouping=DefaultGrouping(theta=theta, alpha=alpha),
+        selector=DiscriminantSelector(),
+        policy=recipe,
+        goals=goals,
+        random_state=random_state,
+    )
 
 
 @register_learner("paper", "appendix VI and Algorithm 1 as literally as they work", paper_perceive)
-def paper_learner(framings, random_state=None, **params) -> Learner:
-    return Learner(framings, "paper", random_state=random_state, **params)
+def paper_learner(
+    framings, random_state=None, *, n_neighbors: int = 20, n_components: int = 2
+) -> Learner:
+    """Min-symmetrised similarity without a gap, Algorithm 1, the per-dimension
+    Gaussian selector and the paper's policy (``docs/learners.md``)."""
+    return Learner(
+        framings,
+        similarity=Similarity("min", None),
+        grouping=PaperGrouping(),
+        selector=GaussianSelector(),
+        policy=PolicyRecipe.paper(n_neighbors, n_components),
+        goals=False,
+        random_state=random_state,
+    )
+
+
+def make_learner(name: str, framings, random_state=None, **params) -> Learner:
+    """The learner ``name`` with ``params``; an unknown parameter is refused."""
+    preset = get_learner(name)
+    unknown = sorted(set(params) - set(preset.params()))
+    if unknown:
+        raise TypeError(
+            f"learner {name!r} has no parameter {unknown[0]!r} (it has {sorted(preset.params())})"
+        )
+    return preset.make(framings, random_state, **params)

@@ -29,9 +29,15 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
-from gavagai.errors import InputError
+from gavagai.errors import bad_argument
 
-__all__ = ["CHANCE_LEVEL", "directed_distance", "similarity_tensor", "similarity_tensor_reference"]
+__all__ = [
+    "CHANCE_LEVEL",
+    "Similarity",
+    "directed_distance",
+    "similarity_tensor",
+    "similarity_tensor_reference",
+]
 
 #: Mean squared angle between two independent uniformly random directions, in rad^2.
 CHANCE_LEVEL = float(np.pi**2 / 3.0)
@@ -51,21 +57,21 @@ def _as_demo(states: np.ndarray, velocities: np.ndarray, field: str) -> tuple[np
     s = np.asarray(states, dtype=float)
     v = np.asarray(velocities, dtype=float)
     if s.ndim != 2 or s.shape[0] == 0:
-        raise InputError(None, field, f"states must be a non-empty (T, d) array, got {s.shape}")
+        raise bad_argument(field, f"states must be a non-empty (T, d) array, got {s.shape}")
     if v.ndim != 2 or v.shape != (s.shape[0], 2):
-        raise InputError(
-            None, field, f"velocities must be ({s.shape[0]}, 2) to match states, got {v.shape}"
+        raise bad_argument(
+            field, f"velocities must be ({s.shape[0]}, 2) to match states, got {v.shape}"
         )
     if not (np.all(np.isfinite(s)) and np.all(np.isfinite(v))):
-        raise InputError(None, field, "states and velocities must be finite")
+        raise bad_argument(field, "states and velocities must be finite")
     return s, v
 
 
 def _check_options(min_speed: float, max_gap: float | None) -> None:
     if not (np.isfinite(min_speed) and min_speed > 0):
-        raise InputError(None, "min_speed", f"must be a positive number, got {min_speed}")
+        raise bad_argument("min_speed", f"must be a positive number, got {min_speed}")
     if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 0):
-        raise InputError(None, "max_gap", f"must be None or a positive number, got {max_gap}")
+        raise bad_argument("max_gap", f"must be None or a positive number, got {max_gap}")
 
 
 def _moving(s: np.ndarray, v: np.ndarray, min_speed: float) -> tuple[np.ndarray, np.ndarray]:
@@ -139,8 +145,8 @@ def directed_distance(
     s_t, v_t = _as_demo(states_t, vel_t, "states_t")
     s_k, v_k = _as_demo(states_k, vel_k, "states_k")
     if s_t.shape[1] != s_k.shape[1]:
-        raise InputError(
-            None, "states_k", f"dimension {s_k.shape[1]} differs from states_t {s_t.shape[1]}"
+        raise bad_argument(
+            "states_k", f"dimension {s_k.shape[1]} differs from states_t {s_t.shape[1]}"
         )
     _check_options(min_speed, max_gap)
     p_t, u_t = _moving(s_t, v_t, min_speed)
@@ -153,25 +159,25 @@ def directed_distance(
 def _check_tensor_args(states, velocities, symmetrize, min_speed, max_gap) -> int:
     """Validate the arguments of the tensor functions; return the number of demonstrations."""
     if symmetrize not in ("min", "max"):
-        raise InputError(None, "symmetrize", f"must be 'min' or 'max', got {symmetrize!r}")
+        raise bad_argument("symmetrize", f"must be 'min' or 'max', got {symmetrize!r}")
     _check_options(min_speed, max_gap)
     if len(states) == 0 or len(states) != len(velocities):
-        raise InputError(None, "states", "need one list of demonstrations per framing")
+        raise bad_argument("states", "need one list of demonstrations per framing")
     n_demos = len(states[0])
     if n_demos == 0:
-        raise InputError(None, "states", "no demonstrations")
+        raise bad_argument("states", "no demonstrations")
     return n_demos
 
 
 def _framing_points(states, velocities, f: int, n_demos: int, min_speed: float):
     """Moving points and unit velocities of every demonstration in framing ``f``."""
     if len(states[f]) != n_demos or len(velocities[f]) != n_demos:
-        raise InputError(None, f"states[{f}]", f"expected {n_demos} demonstrations")
+        raise bad_argument(f"states[{f}]", f"expected {n_demos} demonstrations")
     points, units = [], []
     for n in range(n_demos):
         s, v = _as_demo(states[f][n], velocities[f][n], f"states[{f}][{n}]")
         if n > 0 and s.shape[1] != points[0].shape[1]:
-            raise InputError(None, f"states[{f}][{n}]", "state dimension differs in framing")
+            raise bad_argument(f"states[{f}][{n}]", "state dimension differs in framing")
         p, u = _moving(s, v, min_speed)
         points.append(p)
         units.append(u)
@@ -295,3 +301,35 @@ def similarity_tensor_reference(
     idx = np.arange(n_demos)
     delta[:, idx, idx] = 0.0
     return delta
+
+
+class Similarity:
+    """The learner part that compares demonstrations: :func:`similarity_tensor`
+    with its symmetrisation and gap fixed.
+
+    Parameters
+    ----------
+    symmetrize : {"min", "max"}
+        The paper's ``min`` or the default learner's ``max``.
+    max_gap : float or None
+        A point whose nearest point in the other demonstration is farther than
+        this (paper units) counts as unexplained (chance level) instead of
+        comparing directions with a far-away point: without a distance limit a
+        straight push looks like any straight segment anywhere (reference notes;
+        here: experiment 2's reaches and pushes merge in the start-origin framing).
+    """
+
+    def __init__(self, symmetrize: str = "max", max_gap: float | None = 0.5) -> None:
+        if symmetrize not in ("min", "max"):
+            raise ValueError(f"symmetrize must be 'min' or 'max', got {symmetrize!r}")
+        if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 0):
+            raise ValueError(f"max_gap must be > 0 or None, got {max_gap!r}")
+        self.symmetrize = symmetrize
+        self.max_gap = max_gap
+
+    def __call__(self, states, velocities) -> np.ndarray:
+        """``Delta[f, t, k]`` of :func:`similarity_tensor`."""
+        return similarity_tensor(states, velocities, self.symmetrize, max_gap=self.max_gap)
+
+    def __repr__(self) -> str:
+        return f"Similarity({self.symmetrize!r}, max_gap={self.max_gap!r})"

@@ -1,0 +1,197 @@
+"""A group's policy: ILO-GMR in the group's framing, and how it is built.
+
+:class:`PolicyRecipe` is the learner part that turns a group's framed
+demonstrations into a :class:`GroupPolicy` and a reproduction duration; its
+``paper`` and ``default`` forms differ in the choices ``docs/learners.md``
+measures (leading rest left out, ridge, return to the data, duration margin).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from gavagai.learning.ilogmr import ILOGMR
+from gavagai.perception.framings import get_framing
+
+#: An object moved this far (paper units) by a demonstration means the teacher's
+#: hand touched it: the group's reproductions then lower the hand to the object.
+CONTACT_DISPLACEMENT = 0.05
+
+
+class GroupPolicy:
+    """ILO-GMR policy of one group in its framing: hand position -> hand velocity.
+
+    With ``return_to_data`` (the default learner), a hand that has left the
+    demonstrated states, where ILO-GMR can only extrapolate, is led back to
+    the nearest demonstrated state. It happens at every start of an object- or
+    start-framed task whose context puts the start somewhere no demonstration
+    began: the paper's reproductions of such tasks drift (measured in
+    ``docs/learners.md``). Within the "tube" of the demonstrations (their spread:
+    see :func:`_tube_radius`) the
+    policy is ILO-GMR plus a weak spring (``spring``, 1/s), across the direction
+    of motion, towards the middle of the nearest demonstrated states; it stops
+    the slow outward or inward drift of closed figures (corners overshot lap
+    after lap; the paper's triangle drifting inwards); beyond the tube the command
+    blends, over two more tube radii, into a move towards the nearest
+    demonstrated state at the demonstrations' median speed.
+    """
+
+    spring = 3.0
+    spring_neighbors = 8
+
+    def __init__(
+        self,
+        regressor: ILOGMR,
+        framing: str,
+        states: Sequence[np.ndarray] | None = None,
+        velocities: Sequence[np.ndarray] | None = None,
+    ) -> None:
+        self.regressor = regressor
+        self.framing = get_framing(framing)
+        self.return_to_data = states is not None
+        if self.return_to_data:
+            from scipy.spatial import cKDTree
+
+            X = np.concatenate(states)
+            self._tree = cKDTree(X)
+            self._X = X
+            self.tube_ = _tube_radius(states)
+            speeds = np.linalg.norm(np.concatenate(velocities), axis=1)
+            self.speed_ = float(np.median(speeds[speeds > 0.05 * speeds.max()]))
+
+    def velocity(self, hand: np.ndarray, obj: np.ndarray, start: np.ndarray) -> np.ndarray:
+        s = self.framing.states(np.asarray(hand, float)[None], obj, start)
+        v = self.regressor.predict(s)[0]
+        if self.return_to_data:
+            dist, idx = self._tree.query(s[0], k=self.spring_neighbors)
+            d = float(dist[0])
+            nearest = (self._X[idx[0]] - s[0])[:2]
+            # Spring towards the middle of the nearby demonstrations, across the
+            # direction of motion only (along it, ILO-GMR alone sets the pace).
+            centre = (self._X[idx].mean(0) - s[0])[:2]
+            speed = np.linalg.norm(v)
+            if speed > 1e-9:
+                t = v / speed
+                centre = centre - (centre @ t) * t
+            w = float(np.clip((d - self.tube_) / (2 * self.tube_), 0.0, 1.0))
+            # Back to the data at the demonstrations' speed, slowing down as it gets
+            # close (a proportional approach: no overshoot and hunting).
+            back = min(self.speed_, self.spring * d) * nearest / max(d, 1e-12)
+            v = (1 - w) * (v + self.spring * centre) + w * back
+        return self.framing.velocity_to_robot(v, obj, start)
+
+
+def moving_span(velocity: np.ndarray, fraction: float = 0.1, keep_end: bool = True) -> slice:
+    """The samples from the first time the hand moves (to the last, or to the end).
+
+    A demonstration starts at rest; those samples teach the policy "stay still
+    here", which at a reproduction's start (always at rest) holds the hand back.
+    Leading samples slower than ``fraction`` of the demonstration's top speed are
+    left out of the default learner's policy data. The final rest is kept
+    (``keep_end``): it is what teaches a reach or a push where to stop (without
+    it the hand overshoots the last demonstrated point and hunts around it).
+    """
+    speed = np.linalg.norm(velocity, axis=1)
+    moving = np.flatnonzero(speed >= fraction * speed.max()) if speed.max() > 0 else []
+    if len(moving) < 2:
+        return slice(None)
+    return slice(int(moving[0]), None if keep_end else int(moving[-1]) + 1)
+
+
+def _tube_radius(states: Sequence[np.ndarray]) -> float:
+    """How far apart the demonstrations lie: the 90th percentile of the distance
+    from a demonstration's points to the nearest point of another one.
+
+    A high percentile, not the median: demonstrations of a closed figure nearly
+    coincide on the figure (median 0.01 units) but fan out on the approach from
+    different starts, and the policy must not override ILO-GMR anywhere the
+    demonstrations went.
+    """
+    from scipy.spatial import cKDTree
+
+    if len(states) < 2:
+        return 0.1
+    d = []
+    for i, s in enumerate(states):
+        others = np.concatenate([x for j, x in enumerate(states) if j != i])
+        d.append(cKDTree(others).query(s)[0])
+    # Floor: the hand's own size (0.1 units); tighter than that is no tube.
+    return float(max(np.percentile(np.concatenate(d), 90), 0.05))
+
+
+@dataclass(frozen=True)
+class PolicyRecipe:
+    """How a group's policy and reproduction duration are built from its members.
+
+    Parameters
+    ----------
+    n_neighbors, n_components : int
+        ILO-GMR's local database size and mixture size.
+    reg : float
+        ILO-GMR's ridge (standardised units). Sparse neighbourhoods (four
+        demonstrations, nearly collinear near the start) make the local
+        regression slopes explode with the paper's near-zero ridge; 0.05 keeps
+        predictions at a test start within the neighbours' velocities
+        (``docs/learners.md``).
+    trim_rest : bool
+        Leave each demonstration's leading rest out of the policy data
+        (:func:`moving_span`).
+    return_to_data : bool
+        A hand that left the demonstrated states is led back to them
+        (:class:`GroupPolicy`).
+    duration_margin : float
+        Reproductions last this many times the group's median demonstration
+        duration. A reproduction starts from rest and leaves the start more gently
+        than the teacher did, so a reach or push cut at exactly the typical
+        duration is cut before it arrives.
+    """
+
+    n_neighbors: int = 20
+    n_components: int = 2
+    reg: float = 0.05
+    trim_rest: bool = True
+    return_to_data: bool = True
+    duration_margin: float = 1.3
+
+    def __post_init__(self) -> None:
+        for name in ("n_neighbors", "n_components"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if not (np.isfinite(self.reg) and self.reg >= 0):
+            raise ValueError(f"reg must be >= 0, got {self.reg!r}")
+        if not (np.isfinite(self.duration_margin) and self.duration_margin > 0):
+            raise ValueError(f"duration_margin must be > 0, got {self.duration_margin!r}")
+
+    @classmethod
+    def paper(cls, n_neighbors: int = 20, n_components: int = 2) -> PolicyRecipe:
+        """The paper's policy: every sample, a near-zero ridge, the typical duration."""
+        return cls(n_neighbors, n_components, 1e-5, False, False, 1.0)
+
+    def build(
+        self,
+        states: Sequence[np.ndarray],
+        velocities: Sequence[np.ndarray],
+        framing: str,
+        durations: Sequence[float],
+        random_state=None,
+    ) -> tuple[GroupPolicy, float]:
+        """The policy of one group (its members' framed states and velocities) and
+        how long its reproductions last."""
+        keep = [moving_span(v) if self.trim_rest else slice(None) for v in velocities]
+        X = [s[k] for s, k in zip(states, keep, strict=True)]
+        Y = [v[k] for v, k in zip(velocities, keep, strict=True)]
+        reg = ILOGMR(
+            n_neighbors=self.n_neighbors,
+            n_components=self.n_components,
+            reg=self.reg,
+            scaling="isotropic",
+            random_state=random_state,
+        ).fit(np.concatenate(X), np.concatenate(Y))
+        policy = (
+            GroupPolicy(reg, framing, X, Y) if self.return_to_data else GroupPolicy(reg, framing)
+        )
+        return policy, float(np.median(durations)) * self.duration_margin
