@@ -15,6 +15,7 @@ from gavagai.body.env import make_environment
 from gavagai.body.run import BodyRun, replay
 from gavagai.learning.learner import Demonstration, Learner
 from gavagai.learning.presets import get_learner, make_learner
+from gavagai.perception.channels import observe
 from gavagai.perception.context import ContextEncoder
 from gavagai.teacher.demos import Episode, speech_episode
 from gavagai.teacher.spec import ExperimentSpec
@@ -88,8 +89,12 @@ def learn(
     """
     t0 = time.perf_counter()
     preset = get_learner(variant)
-    enc = preset.perceive(spec.framings, spec.seed, demos, tests, speech_waves, gesture_episode)
-    cd, ct = enc.transform(demos), enc.transform(tests)
+    # The learner's side sees Observations only: no task field, by type.
+    seen_demos, seen_tests = [observe(ep) for ep in demos], [observe(ep) for ep in tests]
+    enc = preset.perceive(
+        spec.framings, spec.seed, seen_demos, seen_tests, speech_waves, gesture_episode
+    )
+    cd, ct = enc.transform(seen_demos), enc.transform(seen_tests)
     t1 = time.perf_counter()
     learner = make_learner(variant, spec.framings, spec.seed, **learner_kwargs)
     learner.fit(cd, demonstrations(demos))

@@ -332,7 +332,9 @@ def write_figures(folder: Path, spec, demos, tests, results: dict, reps: dict) -
 
 
 def _channel_columns(encoder, channel: str) -> list[int]:
-    return [i for i, n in enumerate(encoder.names_) if n.startswith(f"{channel}.")]
+    """The context columns of ``channel`` (none when the context lacks it)."""
+    cols = encoder.columns_.get(channel)
+    return [] if cols is None else list(range(cols.start, cols.stop))
 
 
 def _learner_figures(folder: Path, spec, demos, tests, name: str, res) -> list[str]:

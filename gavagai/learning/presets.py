@@ -31,9 +31,11 @@ SPEECH_PROTOTYPES = {"paper": 3, "default": 16}
 GESTURE_PROTOTYPES = {"paper": 3, "default": 16}
 
 #: ``perceive(framings, seed, demos, tests, speech_waves, gesture_episode)``: the
-#: learner's context encoder, fitted. It may read the demonstrations' sounds and
-#: gestures and the independent episodes, never a task label or a test's context
-#: (``tests`` only tells whether a channel exists at all, as the paper reads it).
+#: learner's context encoder, fitted. ``demos`` and ``tests`` are
+#: :class:`~gavagai.perception.channels.Observation` records (no task field): it
+#: may read the demonstrations' sounds and gestures and the independent episodes,
+#: never a test's context (``tests`` only tells whether a channel exists at all,
+#: as the paper reads it).
 Perceive = Callable[..., ContextEncoder]
 
 

@@ -1,16 +1,14 @@
 """The generalised context: one fixed-length vector per episode.
 
-The learner perceives the object's position, the hand's start, the sound the
-microphone heard and (when the experiment has gestures) the gesture, and turns
-them into one vector: the object's position; the hand's start seen in every
-candidate framing (as the paper's posH_f: "perceived in several systems of
-coordinates"), so that a trigger such as "the hand starts far from (0, 0)" is a
-plain coordinate in a start-to-target framing; the sound through MFCC + DTW to
-speech prototypes; the gesture through DTW to gesture prototypes (fitted on
-independent episodes for the paper learner, on the demonstrations' own sounds and
-gestures for the default one: ``gavagai.learning.presets.default_encoder``). It is *not*
-told which part is linguistic: downstream code sees only a matrix, and the
-column names exist for the report's figures.
+The vector is the concatenation of the registered context channels
+(:mod:`gavagai.perception.channels`): the object's position; the hand's start
+seen in every candidate framing (the paper's posH_f); the sound the microphone
+heard through MFCC + DTW to speech prototypes; and, when the experiment has
+gestures, the gesture through DTW to gesture prototypes (fitted on independent
+episodes for the paper learner, on the demonstrations' own sounds and gestures
+for the default one: ``gavagai.learning.presets.default_encoder``). The learner
+is *not* told which part is linguistic: it sees only a matrix; ``columns_``
+and ``names_`` exist for the report's figures.
 """
 
 from __future__ import annotations
@@ -19,9 +17,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from gavagai.perception.audio import mfcc
-from gavagai.perception.framings import get_framing
-from gavagai.perception.projector import PrototypeProjector, gesture_features
+from gavagai.perception.channels import CHANNELS, Observation, observe
+from gavagai.perception.projector import PrototypeProjector
 
 
 class ContextEncoder:
@@ -68,7 +65,8 @@ class ContextEncoder:
         self.quantile = quantile
         self.at_most = at_most
 
-    def _projector(self, n_prototypes: int) -> PrototypeProjector:
+    def projector(self, n_prototypes: int) -> PrototypeProjector:
+        """A prototype projector with this encoder's width rule (for a channel)."""
         return PrototypeProjector(
             n_prototypes,
             random_state=self.random_state,
@@ -87,68 +85,36 @@ class ContextEncoder:
         ``gesture_episode`` (paths; None or empty: the context has no gesture part)."""
         if self.absent_gesture not in ("random", "still"):
             raise ValueError(f"absent_gesture must be 'random' or 'still': {self.absent_gesture!r}")
-        self.speech_ = self._projector(self.n_speech_prototypes)
-        self.speech_.fit([mfcc(w, sample_rate) for w in speech_episode])
-        self.gesture_ = None
-        if gesture_episode:
-            self.gesture_ = self._projector(self.n_gesture_prototypes).fit(
-                [gesture_features(g) for g in gesture_episode]
-            )
-        self.start_framings_ = [f for f in self.framings if not get_framing(f).concat]
-        if "robot" not in self.start_framings_:
-            self.start_framings_.insert(0, "robot")
-        names = ["object.x", "object.y"]
-        for f in self.start_framings_:
-            names += [f"start@{f}.x", f"start@{f}.y"]
-        names += [f"speech.{i}" for i in range(len(self.speech_.prototypes_))]
-        if self.gesture_ is not None:
-            names += [f"gesture.{i}" for i in range(len(self.gesture_.prototypes_))]
+        none = np.zeros(2)
+        reference = {
+            "speech": [Observation("", none, none, w, sample_rate) for w in speech_episode],
+            "gesture": [Observation("", none, none, None, 0, g) for g in gesture_episode or []],
+        }
+        self.channels_, self.columns_, names = {}, {}, []
+        for entry in CHANNELS:
+            channel = entry.make(self, reference)
+            if channel is None:
+                continue
+            self.channels_[entry.name] = channel.fit(reference)
+            self.columns_[entry.name] = slice(len(names), len(names) + len(channel.names_))
+            names += channel.names_
         self.names_ = names
         return self
 
-    def transform(self, episodes, sample_rate: int | None = None) -> np.ndarray:
-        """Context vectors (n, D) of ``episodes`` (objects with object/start/audio/gesture)."""
-        rows = []
-        sounds = [mfcc(ep.audio, sample_rate or ep.sample_rate) for ep in episodes]
-        speech = self.speech_.transform(sounds)
-        gest = None
-        if self.gesture_ is not None:
-            gest = self._gestures(episodes)
-        for i, ep in enumerate(episodes):
-            obj, start = np.asarray(ep.object, float), np.asarray(ep.start, float)
-            parts = [obj]
-            for f in self.start_framings_:
-                parts.append(get_framing(f).states(start[None], obj, start)[0])
-            parts.append(speech[i])
-            if gest is not None:
-                parts.append(gest[i])
-            rows.append(np.concatenate(parts))
-        return np.asarray(rows, float).reshape(len(rows), len(self.names_))  # (0, D) for none
+    def transform(self, observations: Sequence[Observation]) -> np.ndarray:
+        """Context vectors (n, D) of ``observations`` (:class:`Observation`)."""
+        observations = [o if isinstance(o, Observation) else observe(o) for o in observations]
+        parts = [c.transform(observations) for c in self.channels_.values()]
+        out = np.concatenate(parts, axis=1) if parts else np.zeros((len(observations), 0))
+        return np.asarray(out, float).reshape(len(observations), len(self.names_))
 
-    def _gestures(self, episodes) -> np.ndarray:
-        """Gesture features (n, n_gesture_prototypes); see ``absent_gesture``."""
-        gest = np.empty((len(episodes), len(self.gesture_.prototypes_)))
-        still = np.zeros((1, 2))
-        if self.absent_gesture == "still":
-            paths = [still if ep.gesture is None else ep.gesture for ep in episodes]
-            return self.gesture_.transform([gesture_features(p) for p in paths])
-        made = [i for i, ep in enumerate(episodes) if ep.gesture is not None]
-        if made:
-            gest[made] = self.gesture_.transform(
-                [gesture_features(episodes[i].gesture) for i in made]
-            )
-        for i, ep in enumerate(episodes):
-            if ep.gesture is None:
-                gest[i] = self.no_gesture(ep.id)
-        return gest
+    @property
+    def speech_(self) -> PrototypeProjector:
+        """The speech channel's fitted projector."""
+        return self.channels_["speech"].projector
 
-    def no_gesture(self, episode_id: str) -> np.ndarray:
-        """A random point of the gesture space when the teacher makes no gesture.
-
-        Drawn uniformly in the unit cube (the kernel's range), as the paper does
-        ("a random point in this 3D manifold"); seeded by the encoder's seed and
-        the episode id so that it does not depend on episode order.
-        """
-        key = [int.from_bytes(episode_id.encode(), "little") % (2**32)]
-        rng = np.random.default_rng(np.random.SeedSequence([self.random_state or 0, 7, *key]))
-        return rng.uniform(0.0, 1.0, len(self.gesture_.prototypes_))
+    @property
+    def gesture_(self) -> PrototypeProjector | None:
+        """The gesture channel's fitted projector (None: no gesture in the context)."""
+        ch = self.channels_.get("gesture")
+        return None if ch is None else ch.projector
