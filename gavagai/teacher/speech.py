@@ -262,69 +262,76 @@ def synthesize(
     InputError
         Empty text, unknown voice, or a parameter outside eSpeak NG's range.
     """
-    if not isinstance(text, str) or not text.strip():
-        raise InputError(None, "text", f"nothing to say: {text!r}")
-    params = {"rate": rate, "pitch": pitch, "volume": volume, "range_": range_}
-    for name, value in params.items():
-        lo, hi = _LIMITS[name]
-        if not lo <= int(value) <= hi:
-            raise InputError(None, name, f"{value} is outside eSpeak NG's range {lo}-{hi}")
+    params = _checked_params(text, rate=rate, pitch=pitch, volume=volume, range_=range_)
     lib_path, data = _library_paths()
     _check_voice(voice, data)
-    encoded = text.encode("utf-8") + b"\0"
     with _lock:
         lib = ctypes.CDLL(lib_path, mode=os.RTLD_LOCAL)
         try:
-            lib.espeak_Initialize.argtypes = [
-                ctypes.c_int,
-                ctypes.c_int,
-                ctypes.c_char_p,
-                ctypes.c_int,
-            ]
-            lib.espeak_SetVoiceByName.argtypes = [ctypes.c_char_p]
-            lib.espeak_SetParameter.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
-            lib.espeak_ng_SetRandSeed.argtypes = [ctypes.c_long]
-            lib.espeak_Synth.argtypes = [
-                ctypes.c_void_p,
-                ctypes.c_size_t,
-                ctypes.c_uint,
-                ctypes.c_int,
-                ctypes.c_uint,
-                ctypes.c_uint,
-                ctypes.c_void_p,
-                ctypes.c_void_p,
-            ]
-            sr = lib.espeak_Initialize(
-                _AUDIO_OUTPUT_SYNCHRONOUS, 0, data.encode(), _INITIALIZE_DONT_EXIT
-            )
-            if sr != SAMPLE_RATE:
-                raise RuntimeError(f"eSpeak NG initialisation failed (returned {sr})")
-            lib.espeak_ng_SetRandSeed(0)
-            lib.espeak_SetSynthCallback(_callback)
-            if lib.espeak_SetVoiceByName(voice.encode("utf-8")) != _EE_OK:
-                raise InputError(None, "voice", f"eSpeak NG has no voice {voice!r}")
-            for code, value in zip(
-                (_PARAM_RATE, _PARAM_PITCH, _PARAM_VOLUME, _PARAM_RANGE),
-                (rate, pitch, volume, range_),
-                strict=True,
-            ):
-                lib.espeak_SetParameter(code, int(value), 0)
-            _chunks.clear()
-            with deferred_interrupts():  # the synth calls back into Python (ctypes)
-                status = lib.espeak_Synth(
-                    encoded, len(encoded), 0, _POS_CHARACTER, 0, _CHARS_UTF8 | _PHONEMES, None, None
-                )
-                lib.espeak_Synchronize()
-            if status != _EE_OK:
-                raise RuntimeError(f"eSpeak NG could not say {text!r} (status {status})")
-            samples = np.concatenate(_chunks) if _chunks else np.zeros(0, np.int16)
-            _chunks.clear()
+            _declare(lib)
+            samples = _say(lib, data, voice, text, params)
         finally:
             lib.espeak_Terminate()
             handle = lib._handle
             del lib
             _ctypes.dlclose(handle)
     return (samples.astype(np.float32) / 32768.0).astype(np.float32)
+
+
+def _checked_params(text: str, **params: int) -> dict[str, int]:
+    """The synthesis parameters, each checked against eSpeak NG's range."""
+    if not isinstance(text, str) or not text.strip():
+        raise InputError(None, "text", f"nothing to say: {text!r}")
+    for name, value in params.items():
+        lo, hi = _LIMITS[name]
+        if not lo <= int(value) <= hi:
+            raise InputError(None, name, f"{value} is outside eSpeak NG's range {lo}-{hi}")
+    return {k: int(v) for k, v in params.items()}
+
+
+def _declare(lib) -> None:
+    """The ctypes signatures of the eSpeak NG calls used (wrong widths crash)."""
+    lib.espeak_Initialize.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]
+    lib.espeak_SetVoiceByName.argtypes = [ctypes.c_char_p]
+    lib.espeak_SetParameter.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
+    lib.espeak_ng_SetRandSeed.argtypes = [ctypes.c_long]
+    lib.espeak_Synth.argtypes = [
+        ctypes.c_void_p,
+        ctypes.c_size_t,
+        ctypes.c_uint,
+        ctypes.c_int,
+        ctypes.c_uint,
+        ctypes.c_uint,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+    ]
+
+
+def _say(lib, data: str, voice: str, text: str, params: dict[str, int]) -> np.ndarray:
+    """One synthesis with a freshly loaded library: int16 samples."""
+    sr = lib.espeak_Initialize(_AUDIO_OUTPUT_SYNCHRONOUS, 0, data.encode(), _INITIALIZE_DONT_EXIT)
+    if sr != SAMPLE_RATE:
+        raise RuntimeError(f"eSpeak NG initialisation failed (returned {sr})")
+    lib.espeak_ng_SetRandSeed(0)
+    lib.espeak_SetSynthCallback(_callback)
+    if lib.espeak_SetVoiceByName(voice.encode("utf-8")) != _EE_OK:
+        raise InputError(None, "voice", f"eSpeak NG has no voice {voice!r}")
+    codes = {"rate": _PARAM_RATE, "pitch": _PARAM_PITCH, "volume": _PARAM_VOLUME}
+    codes["range_"] = _PARAM_RANGE
+    for name, code in codes.items():
+        lib.espeak_SetParameter(code, params[name], 0)
+    encoded = text.encode("utf-8") + b"\0"
+    _chunks.clear()
+    with deferred_interrupts():  # the synth calls back into Python (ctypes)
+        status = lib.espeak_Synth(
+            encoded, len(encoded), 0, _POS_CHARACTER, 0, _CHARS_UTF8 | _PHONEMES, None, None
+        )
+        lib.espeak_Synchronize()
+    if status != _EE_OK:
+        raise RuntimeError(f"eSpeak NG could not say {text!r} (status {status})")
+    samples = np.concatenate(_chunks) if _chunks else np.zeros(0, np.int16)
+    _chunks.clear()
+    return samples
 
 
 def room_noise(n_samples: int, rng: np.random.Generator) -> np.ndarray:
