@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gavagai.evaluation.tables import markdown_table
 from gavagai.evaluation.tracking import tracking_markdown
 
 #: What the paper reports (section IV), for the side-by-side table.
@@ -190,80 +191,69 @@ def report_markdown(report: dict) -> str:
     lines += _tracking_markdown(report)
     lines += ["## Figures", ""]
     lines += [f"![{f}](figures/{f})" for f in report.get("figures", [])]
-    lines += ["", "## Timing (s)", "", "| stage | seconds |", "|---|---:|"]
-    lines += [f"| {k} | {v:.2f} |" for k, v in report.get("timing_s", {}).items()]
+    timing = [(k, f"{v:.2f}") for k, v in report.get("timing_s", {}).items()]
+    lines += ["", "## Timing (s)", "", *markdown_table(["stage", "seconds"], timing, "lr")]
     return "\n".join(lines) + "\n"
 
 
 def _side_by_side(L: dict) -> list[str]:
-    names = list(L)
-
-    def row(label, fn):
-        return f"| {label} | " + " | ".join(fn(L[n]) for n in names) + " |"
-
-    return [
-        "## Learners side by side (same demonstrations)",
-        "",
-        "| measure | " + " | ".join(f"{n} learner" for n in names) + " |",
-        "|---|" + "---:|" * len(names),
-        row("grouping ARI", lambda o: _fmt(o["grouping"]["ari"])),
-        row("groups found", lambda o: str(o["grouping"]["n_groups"])),
-        row(
+    measures = [
+        ("grouping ARI", lambda o: _fmt(o["grouping"]["ari"])),
+        ("groups found", lambda o: str(o["grouping"]["n_groups"])),
+        (
             "tasks recovered exactly",
             lambda o: f"{o['grouping']['tasks_recovered']}/{o['grouping']['n_tasks']}",
         ),
-        row("framings right", lambda o: _fmt(o["framing_accuracy"], True)),
-        row("group selection", lambda o: _fmt(o["selection_accuracy"], True)),
-        row(
+        ("framings right", lambda o: _fmt(o["framing_accuracy"], True)),
+        ("group selection", lambda o: _fmt(o["selection_accuracy"], True)),
+        (
             "reproduction success",
             lambda o: f"{o['reproduction']['n_success']}/{o['reproduction']['n']}",
         ),
+    ]
+    header = ["measure", *(f"{n} learner" for n in L)]
+    rows = [[label, *(fn(sec) for sec in L.values())] for label, fn in measures]
+    return [
+        "## Learners side by side (same demonstrations)",
+        "",
+        *markdown_table(header, rows, "l" + "r" * len(L)),
         "",
     ]
 
 
 def _groups_markdown(name: str, groups: list[dict]) -> list[str]:
-    lines = [
-        f"**{name} learner**",
-        "",
-        "| group | framing | members (true task) |",
-        "|---:|---|---|",
-    ]
+    rows = []
     for gr in groups:
         label = "ungrouped" if gr["group"] < 0 else str(gr["group"])
         members = ", ".join(
             f"{m} ({t})" for m, t in zip(gr["members"], gr["true_tasks"], strict=True)
         )
-        lines.append(f"| {label} | {gr['framing'] or '-'} | {members} |")
-    return [*lines, ""]
+        rows.append([label, gr["framing"] or "-", members])
+    header = ["group", "framing", "members (true task)"]
+    return [f"**{name} learner**", "", *markdown_table(header, rows, "r"), ""]
 
 
 def _per_task_markdown(name: str, sec: dict) -> list[str]:
-    lines = [
-        f"## Per task ({name} learner)",
-        "",
-        "| task | recovered | framing | selection | reproduction success |",
-        "|---|---|---|---:|---:|",
-    ]
     per = sec["reproduction"]["per_task"]
+    rows = []
     for task, rec in sec["grouping"]["per_task"].items():
         fr = sec["framing"].get("per_task", {}).get(task)
         row = per.get(task, {})
-        lines.append(
-            f"| {task} | {_fmt(rec)} | {_fmt(fr)} | "
-            f"{_fmt(sec['selection_per_task'].get(task), True)} | "
-            f"{row.get('n_success', 0)}/{row.get('n', 0)} |"
+        rows.append(
+            [
+                task,
+                _fmt(rec),
+                _fmt(fr),
+                _fmt(sec["selection_per_task"].get(task), True),
+                f"{row.get('n_success', 0)}/{row.get('n', 0)}",
+            ]
         )
-    return [*lines, ""]
+    header = ["task", "recovered", "framing", "selection", "reproduction success"]
+    return [f"## Per task ({name} learner)", "", *markdown_table(header, rows, "lllrr"), ""]
 
 
 def _runs_markdown(name: str, runs: list[dict]) -> list[str]:
-    lines = [
-        f"## Reproductions ({name} learner)",
-        "",
-        "| test | task | selected group (its task) | framing | success | metrics |",
-        "|---|---|---|---|---|---|",
-    ]
+    rows = []
     for r in runs:
         m = {k: v for k, v in r.get("metrics", {}).items() if isinstance(v, int | float)}
         ms = ", ".join(f"{k}={v:.3g}" for k, v in list(m.items())[:5])
@@ -271,11 +261,10 @@ def _runs_markdown(name: str, runs: list[dict]) -> list[str]:
             ms += "; failed: " + ", ".join(r["failed"])
         if r.get("body_failure"):
             ms += f" ({r['body_failure']})"
-        lines.append(
-            f"| {r['test']} | {r['task']} | {r['group']} ({r['group_task']}) | "
-            f"{r['framing']} | {_fmt(bool(r['success']))} | {ms} |"
-        )
-    return [*lines, ""]
+        group = f"{r['group']} ({r['group_task']})"
+        rows.append([r["test"], r["task"], group, r["framing"], _fmt(bool(r["success"])), ms])
+    header = ["test", "task", "selected group (its task)", "framing", "success", "metrics"]
+    return [f"## Reproductions ({name} learner)", "", *markdown_table(header, rows), ""]
 
 
 def _tracking_markdown(report: dict) -> list[str]:

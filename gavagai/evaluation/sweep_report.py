@@ -96,24 +96,27 @@ def _ci(c: dict, pct: bool = True) -> str:
 
 def sweep_markdown(stats: dict, n_runs: int, failures: list[dict], plots: list[str]) -> str:
     """``sweep.md``: means with intervals, paired differences, per-task success, plots."""
-    head = " | ".join(METRICS)
+    from gavagai.evaluation.tables import markdown_table
+
+    summary = []
+    for key, cell in stats["summary"].items():
+        n = next(iter(cell.values()))["n"]
+        summary.append([*key.split("|"), n, *(_ci(cell[m], m != "ari") for m in METRICS)])
+    paired = [
+        [*key.split("|"), *(_ci(cell[m], m != "ari") for m in METRICS)]
+        for key, cell in stats["paired"].items()
+    ]
     lines = [
         "# Sweep",
         "",
         f"{n_runs} runs. Mean and 95 % bootstrap interval over seeds; rates in %, ARI as is.",
         "",
-        f"| spec | setting | learner | seeds | {head} |",
-        "|---|---|---|---:|" + "---|" * len(METRICS),
+        *markdown_table(["spec", "setting", "learner", "seeds", *METRICS], summary, "lllr"),
+        "",
+        "## Paired differences (same seeds)",
+        "",
+        *markdown_table(["spec", "setting", "a - b", *METRICS], paired),
     ]
-    for key, cell in stats["summary"].items():
-        n = next(iter(cell.values()))["n"]
-        vals = " | ".join(_ci(cell[m], m != "ari") for m in METRICS)
-        lines.append(f"| {key.replace('|', ' | ')} | {n} | {vals} |")
-    lines += ["", "## Paired differences (same seeds)", "", f"| spec | setting | a - b | {head} |"]
-    lines.append("|---|---|---|" + "---|" * len(METRICS))
-    for key, cell in stats["paired"].items():
-        vals = " | ".join(_ci(cell[m], m != "ari") for m in METRICS)
-        lines.append(f"| {key.replace('|', ' | ')} | {vals} |")
     lines += ["", "## Reproduction success per task (mean over seeds, %)", ""]
     for key, tasks in stats["per_task"].items():
         lines.append(

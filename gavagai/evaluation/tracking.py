@@ -75,24 +75,39 @@ def tracking_report(runs: Mapping[str, BodyRun], settle_s: float = SETTLE_S) -> 
 
 def tracking_markdown(report: dict) -> str:
     """The tracking report as a Markdown table."""
+    from gavagai.evaluation.tables import markdown_table
+
+    header = ["run", "duration (s)", "pos RMS (mm)", "pos max (mm)", "pos RMS (units)"]
+    header += ["vel RMS (units/s)", "vel max (units/s)"]
+    rows = [
+        [
+            name,
+            f"{r['duration_s']:.2f}",
+            f"{r['position_rms_mm']:.4f} ({r['position_rms_mm_all']:.4f})",
+            f"{r['position_max_mm']:.4f}",
+            f"{r['position_rms_units']:.5f}",
+            f"{r['velocity_rms']:.4f}",
+            f"{r['velocity_max']:.4f}",
+        ]
+        for name, r in report["runs"].items()
+    ]
+    o = report["overall"]
+    if o.get("n_runs"):
+        rows.append(
+            [
+                f"**overall** ({o['n_runs']} runs)",
+                "",
+                f"{o['position_rms_mm']:.4f}",
+                f"{o['position_max_mm']:.4f}",
+                "",
+                f"{o['velocity_rms']:.4f}",
+                f"{o['velocity_max']:.4f}",
+            ]
+        )
     lines = [
         f"Errors after the first {report['settle_s']} s (whole-run RMS in brackets). "
         "Position: hand vs reference; velocity: achieved vs commanded.",
         "",
-        "| run | duration (s) | pos RMS (mm) | pos max (mm) | pos RMS (units) "
-        "| vel RMS (units/s) | vel max (units/s) |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        *markdown_table(header, rows, "lrrrrrr"),
     ]
-    for name, r in report["runs"].items():
-        lines.append(
-            f"| {name} | {r['duration_s']:.2f} | {r['position_rms_mm']:.4f} "
-            f"({r['position_rms_mm_all']:.4f}) | {r['position_max_mm']:.4f} | "
-            f"{r['position_rms_units']:.5f} | {r['velocity_rms']:.4f} | {r['velocity_max']:.4f} |"
-        )
-    o = report["overall"]
-    if o.get("n_runs"):
-        lines.append(
-            f"| **overall** ({o['n_runs']} runs) | | {o['position_rms_mm']:.4f} | "
-            f"{o['position_max_mm']:.4f} | | {o['velocity_rms']:.4f} | {o['velocity_max']:.4f} |"
-        )
     return "\n".join(lines) + "\n"
