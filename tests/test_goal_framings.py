@@ -158,3 +158,76 @@ def test_goal_directed_spec_end_to_end(tmp_path):
         assert report["grouping"]["per_task"][task], task
         assert report["framing"]["per_task"][task], (task, report["framing"]["predicted"])
         assert report["reproduction"]["per_task"][task]["rate"] >= 0.75, task
+
+
+#: A reach to the object and a push along the start-to-object heading, from the
+#: same regions: the hand moves the same way in every framing until the reach stops.
+ALIKE = """
+name = "alike"
+seed = 0
+framings = ["robot", "object", "start", "start-object"]
+demos_per_task = 6
+
+[defaults]
+object = { x = [-0.5, 0.5], y = [1.25, 1.75] }
+start = { x = [-1.0, 1.0], y = [-1.0, -0.5] }
+gesture = "none"
+
+[[tasks]]
+name = "reach"
+speech = "reach"
+response = { kind = "reach", target = "object" }
+framing = "start-object"
+
+[[tasks]]
+name = "push"
+speech = "push"
+response = { kind = "push", distance = 0.4, heading = "from-start" }
+framing = "start-object"
+
+# Unrelated tasks: what "unrelated" looks like (the grouping's background).
+[[tasks]]
+name = "circle"
+speech = "circle"
+response = { kind = "circle", center = [1.5, 0.5], radius = 0.4 }
+framing = "robot"
+
+[[tasks]]
+name = "stroke"
+speech = "stroke"
+response = { kind = "lasa", shape = "Sshape", size = 1.0 }
+framing = "start"
+"""
+
+
+def alike_demos(seed: int):
+    """The teacher's paths; a push moved the object by its distance, a reach did not."""
+    import tomllib
+
+    s = parse_spec(tomllib.loads(ALIKE), "test_goal_framings.ALIKE")
+    rng = np.random.default_rng(seed)
+    demos, truth = [], []
+    for task in s.tasks:
+        moved = task.response.distance if task.name == "push" else 0.0
+        for _ in range(s.demos_per_task):
+            start, obj = task.start.sample(rng), task.object.sample(rng)
+            t, xy = response_path(task.response, start, obj, rng, rate_hz=RATE)
+            vel = np.gradient(xy, 1.0 / RATE, axis=0)
+            demos.append(Demonstration(xy, vel, obj, start, float(t[-1] - t[0]), moved))
+            truth.append(task.name)
+    return s, demos, np.array(truth)
+
+
+def test_a_push_and_a_reach_along_one_heading_stay_apart_by_their_effect():
+    """Directions alone merge them (seeds 0-4, without the contact rule: merged in
+    every seed); the object moving in one and not the other keeps them apart."""
+    merged_without = 0
+    for seed in range(5):
+        s, demos, truth = alike_demos(seed)
+        contexts = np.zeros((len(demos), 1))
+        with_rule = make_learner("default", s.framings, seed).fit(contexts, demos)
+        found = framing_per_task(with_rule, truth)
+        assert found.get("reach") == found.get("push") == "start-object", (seed, found)
+        without = make_learner("default", s.framings, seed, contact=False).fit(contexts, demos)
+        merged_without += not {"reach", "push"} <= set(framing_per_task(without, truth))
+    assert merged_without == 5

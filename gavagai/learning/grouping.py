@@ -457,6 +457,7 @@ class DefaultGrouping:
         y: None = None,
         *,
         tracks: list[np.ndarray] | None = None,
+        moved: np.ndarray | None = None,
     ) -> DefaultGrouping:
         """Group the demonstrations of the distance tensor ``Delta`` (F, N, N).
 
@@ -466,6 +467,12 @@ class DefaultGrouping:
         per part of a concatenation). With it the framing of each group also
         accounts for where its movements go and converge, not only for their
         directions (see the class Notes).
+
+        ``moved`` (optional): per demonstration, whether it moved the object.
+        Demonstrations that moved it and ones that did not are never grouped
+        together: policy similarity compares the hand's directions only, and a
+        reach to the object and a push along the same heading look alike while
+        their effects differ (see the class Notes).
         """
         delta = _check_delta(Delta)
         n_f, n, _ = delta.shape
@@ -477,7 +484,13 @@ class DefaultGrouping:
         tracks = _check_tracks(tracks, n_f, n)
         order = _canonical_order(delta)
         w = _background_weights(delta[:, order][:, :, order], self.theta)
-        clusters = self._agglomerate(w)
+        apart = None
+        if moved is not None:
+            m = np.asarray(moved, bool)[order]
+            if m.shape != (n,):
+                raise ValueError(f"moved: expected {n} values, got {np.shape(moved)}")
+            apart = m[:, None] != m[None, :]
+        clusters = self._agglomerate(w, apart)
         groups = [order[c] for c in clusters if len(c) >= max(self.min_group_size, 2)]
         self.labels_ = _relabel(groups, n)
         self.n_groups_ = len(groups)
@@ -517,7 +530,7 @@ class DefaultGrouping:
             raise bad_argument("framing_complexity", f"needs {n_f} values, got {c.shape}")
         return c
 
-    def _agglomerate(self, w: np.ndarray) -> list[np.ndarray]:
+    def _agglomerate(self, w: np.ndarray, apart: np.ndarray | None = None) -> list[np.ndarray]:
         """Average-linkage merging on ``w`` with one framing per cluster.
 
         The pair scores (best joint framing, gain, link) are kept for every pair of
@@ -529,10 +542,13 @@ class DefaultGrouping:
         n = w.shape[1]
         st = _AgglomerationState(w)
         refused = np.eye(n, dtype=bool)
+        # Cannot-links stay valid on cluster representatives: clusters never mix them.
+        never = np.zeros((n, n), bool) if apart is None else apart
         members: list[list[int]] = [[i] for i in range(n)]
         while True:
             alive = st.alive
-            ok = ~refused & alive[:, None] & alive[None, :] & (st.gain > 0) & (st.link > 0)
+            ok = ~refused & ~never & alive[:, None] & alive[None, :]
+            ok &= (st.gain > 0) & (st.link > 0)
             if not ok.any():
                 break
             a, b = divmod(int(np.argmax(np.where(ok, st.link, -np.inf))), n)

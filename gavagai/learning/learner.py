@@ -85,6 +85,9 @@ class Learner:
         A :class:`DefaultGrouping` also sees each demonstration's framed track
         (where its movement goes and converges) when choosing framings;
         ``False`` only to measure what that does.
+    contact : bool
+        A :class:`DefaultGrouping` never groups a demonstration that moved the
+        object (by more than :data:`CONTACT_DISPLACEMENT`) with one that did not.
     random_state : int or None
     """
 
@@ -96,6 +99,7 @@ class Learner:
         selector=None,
         policy: PolicyRecipe | None = None,
         goals: bool = True,
+        contact: bool = True,
         random_state=None,
     ) -> None:
         self.framings = tuple(framings)
@@ -104,6 +108,7 @@ class Learner:
         self.selector = selector
         self.policy = policy
         self.goals = goals
+        self.contact = contact
         self.random_state = random_state
 
     # -- learning -----------------------------------------------------------
@@ -132,7 +137,7 @@ class Learner:
             raise ValueError("one context vector per demonstration")
         states, vels = self._framed(demos)
         self.delta_ = (self.similarity or Similarity())(states, vels)
-        self.grouping_ = self._fit_grouping(states, vels)
+        self.grouping_ = self._fit_grouping(states, vels, demos)
         self.labels_ = np.asarray(self.grouping_.labels_)
         self.n_groups_ = int(self.grouping_.n_groups_)
         self.group_framings_ = [self.framings[int(i)] for i in self.grouping_.framings_]
@@ -144,13 +149,17 @@ class Learner:
         self._fit_policies(demos, states, vels)
         return self
 
-    def _fit_grouping(self, states, vels):
+    def _fit_grouping(self, states, vels, demos):
         grouping = self._grouping()
-        if isinstance(grouping, DefaultGrouping) and self.goals:
+        if not isinstance(grouping, DefaultGrouping):
+            return grouping.fit(self.delta_)
+        tracks = moved = None
+        if self.goals:
             v = vels[0]  # the same speeds in every framing (rotations keep them)
             tracks = [np.stack([framed_track(x, v[i]) for i, x in enumerate(s)]) for s in states]
-            return grouping.fit(self.delta_, tracks=tracks)
-        return grouping.fit(self.delta_)
+        if self.contact:
+            moved = np.array([d.object_moved > CONTACT_DISPLACEMENT for d in demos])
+        return grouping.fit(self.delta_, tracks=tracks, moved=moved)
 
     def _fit_policies(self, demos, states, vels) -> None:
         recipe = self.policy or PolicyRecipe()

@@ -137,6 +137,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     theta: float = 0.5,
     alpha: float = 0.01,
     goals: bool = True,
+    contact: bool = True,
     policy: str = "default",
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
@@ -158,6 +159,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
         selector=DiscriminantSelector(),
         policy=recipe,
         goals=goals,
+        contact=contact,
         random_state=random_state,
     )
 
