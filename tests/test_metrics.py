@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from sklearn.metrics import adjusted_rand_score
 
 from gavagai.errors import InputError
-from gavagai.evaluation import metrics as M
+from gavagai.evaluation import shapes
 from gavagai.evaluation.metrics import (
     framing_accuracy,
     grouping_scores,
@@ -183,7 +183,7 @@ def test_circle_fit_recovers_a_short_noisy_arc():
     t = np.linspace(0.0, np.pi / 2, 200)
     p = np.array([1.0, -2.0]) + 0.7 * np.column_stack([np.cos(t), np.sin(t)])
     p += rng.normal(0, 0.01, p.shape)
-    c, r = M._fit_circle(p)
+    c, r = shapes.fit_circle(p)
     assert np.linalg.norm(c - [1.0, -2.0]) < 0.02 and abs(r - 0.7) < 0.02
 
 
@@ -199,17 +199,17 @@ def test_distance_to_polyline_against_exact_segments():
             best = min(best, np.linalg.norm(q - a - u * (b - a)))
         return best
 
-    got = M._distance_to_polyline(pts, poly, step=0.002)
+    got = shapes.distance_to_polyline(pts, poly, step=0.002)
     assert np.max(np.abs(got - [exact(q) for q in pts])) <= 0.001 + 1e-12
 
 
 def test_winding_and_signed_area_closed_forms():
     t = np.linspace(0, -3 * np.pi, 301)  # 1.5 laps clockwise
     p = np.column_stack([np.cos(t), np.sin(t)])
-    assert M._winding(p, np.zeros(2)) == pytest.approx(-1.5)
+    assert shapes.winding(p, np.zeros(2)) == pytest.approx(-1.5)
     sq = np.array([[0, 0], [2, 0], [2, 2], [0, 2.0]])
-    assert M._signed_area(sq) == pytest.approx(4.0)
-    assert M._signed_area(sq[::-1]) == pytest.approx(-4.0)
+    assert shapes.signed_area(sq) == pytest.approx(4.0)
+    assert shapes.signed_area(sq[::-1]) == pytest.approx(-4.0)
 
 
 # ------------------------------------------------------------------ circles
@@ -412,7 +412,7 @@ def test_lasa_needs_demos():
 def pushed(response: Push, start, obj, factor=1.0, turn_deg=0.0):
     """A teacher push and the object carried along ``factor`` times as far, turned."""
     _, hand = response_path(response, start, obj, 0, rate_hz=RATE)
-    u = M._push_heading(response, start, obj)
+    u = response.heading_vector(start, obj)
     contact = obj - 0.2 * u
     advance = np.maximum.accumulate(np.maximum((hand - contact) @ u, 0.0)) * factor
     a = np.deg2rad(turn_deg)

@@ -95,7 +95,7 @@ def _episode(
         audio=audio,
         sample_rate=speech.SAMPLE_RATE,
         gesture=gesture,
-        object_contact=task.response.kind == "push",
+        object_contact=task.response.touches_object,
     )
     if role == "demo":
         t, xy = responses.response_path(task.response, start, obj, rng, rate_hz=100.0)

@@ -6,8 +6,9 @@ an object region or a hand-start region (a box or a ring sector), while its
 other channels keep the shared default context (the default object and start
 regions, silence, no gesture). Two tasks therefore differ in at least one channel
 in every context they can produce, and no context ever holds two triggers. The
-responses are any of the six kinds with random parameters; the true framing is
-the one the response is defined in (a figure about the object: ``object``;
+responses are any registered kind that can draw itself (the six built-in ones:
+each kind's ``draw`` in :mod:`gavagai.teacher.kinds`) with random parameters; the
+true framing is the one the response is defined in (a figure about the object: ``object``;
 about a fixed point or the origin: ``robot``; about the hand start or a LASA
 stroke: ``start``; a push from the start: ``start-object``; a reach to the
 origin or the object: ``start-origin`` / ``start-object``).
@@ -30,8 +31,17 @@ import numpy as np
 
 from gavagai.errors import InputError
 from gavagai.teacher import spec as spec_mod
+from gavagai.teacher.kinds import KINDS
 
-__all__ = ["ENGLISH_WORDS", "FOREIGN_WORDS", "random_spec", "random_spec_toml", "to_toml"]
+__all__ = [
+    "ENGLISH_WORDS",
+    "FOREIGN_WORDS",
+    "kinds",
+    "random_spec",
+    "random_spec_toml",
+    "to_toml",
+    "true_framing",
+]
 
 #: Trigger words (none of them in speech.INDEPENDENT_WORDS or EXPERIMENT_WORDS, which
 #: the learner's independent speech episode uses or avoids).
@@ -54,7 +64,6 @@ FOREIGN_WORDS = (
 )  # fmt: skip
 
 CHANNELS = ("speech", "gesture", "object", "start")
-KINDS = ("circle", "square", "triangle", "lasa", "push", "reach")
 
 #: Where regions and fixed points are drawn: the paper's workspace
 #: (gavagai.body.units.PAPER_WORKSPACE), which the arm reaches with margin.
@@ -109,6 +118,11 @@ class _Draw:
     def point(self) -> list[float]:
         return [self.uniform(-2.0, 2.5), self.uniform(-1.5, 2.5)]
 
+    def anchor(self, allowed=("object", "start", "origin", "fixed")):
+        """A response point: one of ``allowed``, a drawn ``[x, y]`` for "fixed"."""
+        ref = self.choice(allowed)
+        return self.point() if ref == "fixed" else ref
+
 
 class _Retry(Exception):
     """This draw does not fit: draw again from the same stream."""
@@ -134,65 +148,14 @@ def _near(a, b) -> bool:
 # ------------------------------------------------------------------ responses
 
 
-def _anchor(draw: _Draw, allowed=("object", "start", "origin", "fixed")):
-    ref = draw.choice(allowed)
-    return draw.point() if ref == "fixed" else ref
-
-
-def _closed(draw: _Draw, kind: str) -> dict:
-    out: dict = {"kind": kind}
-    if kind == "circle":
-        out["center"] = _anchor(draw)
-        out["radius"] = draw.uniform(0.25, 0.8)
-    else:
-        corners = spec_mod.SQUARE_CORNERS if kind == "square" else spec_mod.TRIANGLE_CORNERS
-        out["side"] = draw.uniform(0.3, 1.0) if kind == "square" else draw.uniform(0.4, 1.2)
-        out["corner"] = draw.choice(corners)
-        out["at"] = _anchor(draw)
-    out["direction"] = draw.choice(spec_mod.DIRECTIONS)
-    out["laps"] = draw.choice((1.0, 1.5, 2.0))
-    out["speed"] = draw.uniform(0.6, 1.2)
-    return out
-
-
-def _response(draw: _Draw, kind: str, shapes: tuple[str, ...]) -> dict:
-    if kind in ("circle", "square", "triangle"):
-        return _closed(draw, kind)
-    if kind == "lasa":
-        return {
-            "kind": "lasa",
-            "shape": draw.choice(shapes),
-            "size": draw.uniform(0.5, 1.3),
-            "rotation": float(draw.rng.integers(-12, 13) * 15),
-            "speed": draw.uniform(0.3, 0.7),
-        }
-    if kind == "push":
-        return {
-            "kind": "push",
-            "distance": draw.uniform(0.3, 0.9),
-            "heading": draw.choice(spec_mod.PUSH_HEADINGS),
-            "speed": draw.uniform(0.4, 0.8),
-        }
-    return {"kind": "reach", "target": _anchor(draw, ("origin", "object", "fixed")),
-            "speed": draw.uniform(0.5, 1.0)}  # fmt: skip
+def kinds() -> tuple[str, ...]:
+    """The response kinds the generator draws: every registered kind with a ``draw``."""
+    return tuple(name for name, cls in KINDS.items() if cls.drawable())
 
 
 def true_framing(response: dict) -> str:
     """The framing a drawn response is defined in (see the module docstring)."""
-    kind = response["kind"]
-    if kind == "lasa":
-        return "start"
-    if kind == "push":
-        return "object" if response["heading"] == "away" else "start-object"
-    if kind == "reach":
-        target = response["target"]
-        return {"origin": "start-origin", "object": "start-object"}.get(
-            target if isinstance(target, str) else "fixed", "robot"
-        )
-    point = response["center" if kind == "circle" else "at"]
-    if not isinstance(point, str) or point == "origin":
-        return "robot"
-    return point  # "object" or "start"
+    return KINDS[response["kind"]].true_framing(response)
 
 
 # ------------------------------------------------------------------ the spec
@@ -230,10 +193,10 @@ def _draw_task(draw: _Draw, i: int, defaults: dict, used: dict) -> dict:
     for _ in range(_TRIES):
         n_taken, n_words, n_gestures = len(draw.taken), len(used["words"]), len(used["gestures"])
         channel = draw.choice(CHANNELS)
-        kind = draw.choice(KINDS)
+        kind = draw.choice(kinds())
         try:
             task = {"name": f"{i + 1}-{kind}", **_trigger(draw, channel, used)}
-            response = _response(draw, kind, used["all_shapes"])
+            response = KINDS[kind].draw(draw, used["all_shapes"])
             task["response"] = response
             task["framing"] = true_framing(response)
             _check_one(defaults, task)

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from gavagai.errors import InputError
 
 __all__ = [
@@ -70,44 +68,18 @@ _FRAME_WALL_S = 0.0068
 _PIXEL_WALL_S = 8.0e-8
 
 
-def _length(task) -> tuple[float, float]:
-    """An upper estimate of the path length (units) and the tightest turn radius."""
-    from gavagai.teacher.workspace import _lasa_offsets, _pairs, _resolve
-
-    r = task.response
-    starts, objects = _pairs(task)
-    if r.kind == "reach":
-        return float(
-            np.linalg.norm(_resolve(r.target, starts, objects) - starts, axis=1).max()
-        ), 1.0
-    if r.kind == "push":
-        gap = float(np.linalg.norm(objects - starts, axis=1).max())
-        return gap + 0.45 + 1.08 * r.distance, 0.25
-    if r.kind == "lasa":
-        strokes = _lasa_offsets(r.shape)
-        steps = np.linalg.norm(np.diff(strokes, axis=0), axis=1)
-        arc = (
-            float(steps[steps < 0.2].sum()) / 7
-        )  # mean over the 7 strokes (jumps between them dropped)
-        return arc * r.size, 0.05 * r.size
-    size = r.radius if r.kind == "circle" else r.side
-    perimeter = {"circle": 2 * math.pi, "square": 4.0, "triangle": 3.0}[r.kind] * size
-    anchor = _resolve(r.center if r.kind == "circle" else r.at, starts, objects)
-    gap = float(np.linalg.norm(anchor - starts, axis=1).max()) + 1.08 * size
-    return gap + r.laps * 1.08 * perimeter, size
-
-
 def demo_seconds(task) -> float:
     """An upper estimate of one demonstration's duration (s).
 
-    Path length over the slowest mean speed the teacher draws (0.8 x ``speed``),
-    slower still where the turns force it (centripetal acceleration <= 6
-    units/s^2), plus the start and stop ramps.
+    Path length (the kind's :meth:`~gavagai.teacher.kinds.Response.path_length`)
+    over the slowest mean speed the teacher draws (0.8 x ``speed``), slower still
+    where the turns force it (centripetal acceleration <= 6 units/s^2) or the kind's
+    timing does (:meth:`~gavagai.teacher.kinds.Response.max_mean_speed`), plus the
+    start and stop ramps.
     """
-    length, turn = _length(task)
-    v = min(0.8 * task.response.speed, math.sqrt(6.0 * turn))
-    if task.response.kind == "reach":
-        v = min(v, math.sqrt(4.0 * max(length, 1e-9) / 5.8))
+    r = task.response
+    length, turn = r.path_length(task)  # the kind's upper estimate
+    v = min(0.8 * r.speed, math.sqrt(6.0 * turn), r.max_mean_speed(length))
     return length / v + _RAMPS_S
 
 

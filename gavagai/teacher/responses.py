@@ -31,38 +31,57 @@ LASA responses replace the synthetic geometry and the power law by one of the
 seven human strokes of the dataset, with their own speed profile, slightly
 time-warped. Push and reach responses are open paths with a bell-shaped speed
 profile.
+
+Steps 1 and 2 belong to each kind (its ``plan``, in ``gavagai/teacher/kinds/``);
+this module holds the shared helpers and steps 3-5, which time any :class:`Plan`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.ndimage import gaussian_filter1d
 
-from gavagai.teacher.spec import Circle, Lasa, Push, Reach, Response, Square, Triangle
+if TYPE_CHECKING:
+    from gavagai.teacher.kinds import Response
 
-__all__ = ["SPEED_CAP", "nominal_shape", "response_path"]
+__all__ = [
+    "ROT_SD",
+    "SIZE_JITTER",
+    "SPEED_CAP",
+    "STEP",
+    "Plan",
+    "arclength",
+    "dedupe",
+    "draw_speed",
+    "nominal_shape",
+    "resample",
+    "response_path",
+    "rot",
+    "segment",
+]
 
 #: The hand never moves faster than this (paper units per second).
 SPEED_CAP = 1.9
 
-_H = 0.005  # arc-length step of the working polyline (units)
-_SIZE_JITTER = 0.08  # relative size variation between demonstrations
+STEP = 0.005  # arc-length step of the working polyline (units)
+SIZE_JITTER = 0.08  # relative size variation between demonstrations
 _SPEED_JITTER = 0.20  # relative variation of the mean speed
-_ROT_SD = np.deg2rad(2.0)  # rotation of the figure about its anchor
+ROT_SD = np.deg2rad(2.0)  # rotation of the figure about its anchor
 _KAPPA0 = 1.0  # curvature (1/units) where the power law starts to slow the hand
 _LATERAL_ACCEL = 6.0  # soft limit of the centripetal acceleration (units/s^2)
 _TANGENTIAL_ACCEL = 4.0  # limit of speeding up and braking along the path (units/s^2)
-_SQRT3 = np.sqrt(3.0)
 
 
 # ------------------------------------------------------------------ small helpers
 
 
-def _rot(angle: float) -> np.ndarray:
+def rot(angle: float) -> np.ndarray:
+    """The 2-D rotation matrix of ``angle`` (radians, counter-clockwise)."""
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s], [s, c]])
 
@@ -78,27 +97,28 @@ def _smoothstep_integral(x: np.ndarray) -> np.ndarray:
     return x**4 * (2.5 - 3.0 * x + x**2)
 
 
-def _arclength(p: np.ndarray) -> np.ndarray:
+def arclength(p: np.ndarray) -> np.ndarray:
+    """Cumulative arc length along a polyline (0 at its first point)."""
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
 
 
-def _dedupe(p: np.ndarray, *extra: np.ndarray, tol: float = 1e-9):
+def dedupe(p: np.ndarray, *extra: np.ndarray, tol: float = 1e-9):
     """Drop points that repeat the previous one, so that arc length is strictly increasing."""
     keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > tol])
     return (p[keep], *(e[keep] for e in extra))
 
 
-def _resample(p: np.ndarray, step: float, *extra: np.ndarray):
+def resample(p: np.ndarray, step: float, *extra: np.ndarray):
     """Resample a polyline (and values carried along it) at uniform arc length."""
-    p, *extra = _dedupe(p, *extra)
-    s = _arclength(p)
+    p, *extra = dedupe(p, *extra)
+    s = arclength(p)
     n = max(int(np.ceil(s[-1] / step)), 8) + 1
     grid = np.linspace(0.0, s[-1], n)
     q = np.column_stack([np.interp(grid, s, p[:, 0]), np.interp(grid, s, p[:, 1])])
     return (q, *(np.interp(grid, s, e) for e in extra))
 
 
-def _segment(a: np.ndarray, b: np.ndarray, step: float, bow: float = 0.0) -> np.ndarray:
+def segment(a: np.ndarray, b: np.ndarray, step: float, bow: float = 0.0) -> np.ndarray:
     """Points from ``a`` to ``b``, bulging sideways by ``bow`` (units) in the middle."""
     length = float(np.linalg.norm(b - a))
     n = max(int(np.ceil(length / step)), 2) + 1
@@ -119,114 +139,11 @@ def _smooth_noise(s: np.ndarray, rng: np.random.Generator, amplitude: float, wav
     return out * amplitude * np.sqrt(2.0 / 3.0)
 
 
-# ------------------------------------------------------------------ figure outlines
-
-
-def _anchor(response, start: np.ndarray, object_pos: np.ndarray) -> np.ndarray:
-    point = response.center if isinstance(response, Circle) else response.at
-    return point.resolve(start, object_pos)
-
-
-def _outline(
-    response: Circle | Square | Triangle,
-    start: np.ndarray,
-    object_pos: np.ndarray,
-    *,
-    scale: float = 1.0,
-    rotation: float = 0.0,
-    wobble: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
-    step: float = 0.01,
-) -> np.ndarray:
-    """One lap of a closed figure, dense, in drawing order (last point != first).
-
-    Size and rotation act about the figure's anchor point, so the corner that a
-    task puts at the object stays at the object.
-    """
-    anchor = _anchor(response, start, object_pos)
-    if isinstance(response, Circle):
-        r = response.radius * scale
-        n = max(int(np.ceil(2 * np.pi * r / step)), 64)
-        phi = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
-        e2, p2, e3, p3 = wobble
-        rad = r * (1.0 + e2 * np.cos(2 * phi + p2) + e3 * np.cos(3 * phi + p3))
-        pts = np.column_stack([np.cos(phi), np.sin(phi)]) * rad[:, None]
-        if response.direction == "cw":
-            pts = pts[::-1]
-        return anchor + pts @ _rot(rotation).T
-    a = response.side * scale
-    if isinstance(response, Square):
-        corners = np.array([[0, 0], [a, 0], [a, a], [0, a]], dtype=float)  # ccw from bottom-left
-        offsets = {
-            "center": (a / 2, a / 2),
-            "bottom-left": (0, 0),
-            "bottom-right": (a, 0),
-            "top-right": (a, a),
-            "top-left": (0, a),
-        }
-    else:
-        corners = np.array([[0, 0], [a, 0], [a / 2, a * _SQRT3 / 2]])  # ccw, apex away from robot
-        offsets = {
-            "center": (a / 2, a * _SQRT3 / 6),
-            "bottom-left": (0, 0),
-            "bottom-right": (a, 0),
-            "top": (a / 2, a * _SQRT3 / 2),
-        }
-    corners = corners - np.array(offsets[response.corner], dtype=float)
-    if response.direction == "cw":
-        corners = corners[::-1]
-    edges = [
-        _segment(corners[i], corners[(i + 1) % len(corners)], step)[:-1]
-        for i in range(len(corners))
-    ]
-    return anchor + np.concatenate(edges) @ _rot(rotation).T
-
-
-def _entry_index(outline: np.ndarray, start: np.ndarray, jitter: float = 0.0) -> int:
-    """Where a hand coming from ``start`` would join the figure.
-
-    Close, and moving the way the figure is drawn there: the cost is the approach
-    length, increased by up to a factor 2 for having to turn. Points where the hand
-    would have to turn back by more than about 105 degrees (on the spot or within
-    the next 0.1 units) are never chosen: smoothing cannot round a hairpin, it
-    leaves a cusp. ``jitter`` (a fraction of the perimeter) moves the choice along
-    the figure, among the admissible points, to vary the starting phase.
-    """
-    k = len(outline)
-    tangent = np.roll(outline, -1, axis=0) - np.roll(outline, 1, axis=0)
-    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
-    perimeter = float(np.sum(np.linalg.norm(np.diff(outline, axis=0, append=outline[:1]), axis=1)))
-    ahead = np.roll(outline, -max(round(0.1 / perimeter * k), 1), axis=0) - outline
-    ahead /= np.maximum(np.linalg.norm(ahead, axis=1, keepdims=True), 1e-12)
-    vec = outline - start
-    dist = np.linalg.norm(vec, axis=1)
-    unit = vec / np.maximum(dist, 1e-9)[:, None]
-    cos = np.einsum("ij,ij->i", unit, tangent)
-    cos_ahead = np.einsum("ij,ij->i", unit, ahead)
-    ok = (np.minimum(cos, cos_ahead) > -0.25) | (dist < 1e-6)
-    if not ok.any():
-        ok[:] = True
-    cost = np.where(ok, dist * (1.0 + 0.5 * (1.0 - cos)), np.inf)
-    best = int(np.argmin(cost))
-    if jitter:
-        wanted = (best + round(jitter * k)) % k
-        order = np.argsort(np.abs((np.arange(k) - wanted + k // 2) % k - k // 2), kind="stable")
-        best = int(order[np.argmax(ok[order])])
-    return best
-
-
-def _laps(outline: np.ndarray, entry: int, laps: float) -> np.ndarray:
-    """``laps`` laps of the closed outline from index ``entry``, ending on the last point."""
-    k = len(outline)
-    n = round(laps * k)
-    idx = (entry + np.arange(n + 1)) % k
-    return outline[idx]
-
-
 # ------------------------------------------------------------------ plans
 
 
 @dataclass
-class _Plan:
+class Plan:
     """A geometric path and how to time it."""
 
     points: np.ndarray  # (M, 2) raw polyline, points[0] == start
@@ -240,124 +157,9 @@ class _Plan:
     full_bell: bool = False  # one bell over the whole path (reach) vs short ramps
 
 
-def _draw_speed(rng: np.random.Generator, nominal: float) -> float:
+def draw_speed(rng: np.random.Generator, nominal: float) -> float:
+    """One demonstration's mean speed: ``nominal`` +-20 %."""
     return nominal * rng.uniform(1.0 - _SPEED_JITTER, 1.0 + _SPEED_JITTER)
-
-
-def _figure_plan(response, start, object_pos, rng) -> _Plan:
-    size = response.radius if isinstance(response, Circle) else response.side
-    scale = rng.uniform(1.0 - _SIZE_JITTER, 1.0 + _SIZE_JITTER)
-    rotation = rng.normal(0.0, _ROT_SD)
-    wobble = (
-        rng.normal(0, 0.015),
-        rng.uniform(0, 2 * np.pi),
-        rng.normal(0, 0.01),
-        rng.uniform(0, 2 * np.pi),
-    )
-    outline = _outline(response, start, object_pos, scale=scale, rotation=rotation, wobble=wobble)
-    entry = _entry_index(outline, start, jitter=rng.normal(0.0, 0.03))
-    figure = _laps(outline, entry, response.laps)
-    gap = float(np.linalg.norm(figure[0] - start))
-    approach = _segment(start, figure[0], _H, bow=rng.normal(0.0, 0.06) * gap)
-    u = np.linspace(0.0, 1.0, len(approach))
-    points = np.concatenate([approach[:-1], figure])
-    base = np.concatenate([1.0 + 0.35 * np.sin(np.pi * u[:-1]), np.ones(len(figure))])
-    return _Plan(
-        points=points,
-        base=base,
-        v_mean=_draw_speed(rng, response.speed),
-        sigma=float(np.clip(0.08 * size, 0.025, 0.06)),
-        noise=0.008 + 0.012 * size,
-        fade=max(gap, 0.2),
-    )
-
-
-def _lasa_stroke(response: Lasa, demo: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """A LASA stroke moved to start at ``start``, rotated, with max extent ``size``."""
-    pos = (demo - demo[0]) @ _rot(np.deg2rad(response.rotation)).T
-    extent = float(np.max(np.ptp(pos, axis=0)))
-    return start + pos * (response.size / extent)
-
-
-def _lasa_plan(response: Lasa, start, rng) -> _Plan:
-    from gavagai.teacher.lasa import load_lasa
-
-    demos = load_lasa(response.shape)
-    t, pos = demos[int(rng.integers(len(demos)))]
-    speed = np.linalg.norm(np.gradient(pos, t, axis=0), axis=1)
-    speed = gaussian_filter1d(speed, 5.0, mode="nearest")
-    speed = np.maximum(speed / speed.mean(), 0.15)
-    return _Plan(
-        points=_lasa_stroke(response, pos, start),
-        base=speed,
-        v_mean=_draw_speed(rng, response.speed),
-        power_law=False,
-        sigma=float(np.clip(0.02 * response.size, 0.02, 0.04)),
-        modulation=0.1,
-    )
-
-
-def _push_geometry(
-    response: Push, start, object_pos, contact_offset: float, heading_noise=0.0, scale=1.0
-):
-    if response.heading == "away":
-        u = np.array([0.0, 1.0])
-    else:
-        d = object_pos - start
-        n = np.linalg.norm(d)
-        u = d / n if n > 1e-9 else np.array([0.0, 1.0])
-    u = _rot(heading_noise) @ u
-    contact = object_pos - contact_offset * u
-    # The hand lines up behind the object before touching it, over up to 0.25 units
-    # (less when it starts closer, rather than backing up in a hairpin).
-    runway = contact - float(np.clip(0.5 * (contact - start) @ u, 0.0, 0.25)) * u
-    end = contact + response.distance * scale * u
-    return u, runway, contact, end
-
-
-def _push_plan(response: Push, start, object_pos, rng, contact_offset) -> _Plan:
-    _u, runway, contact, end = _push_geometry(
-        response,
-        start,
-        object_pos,
-        contact_offset,
-        heading_noise=rng.normal(0.0, _ROT_SD),
-        scale=rng.uniform(1.0 - _SIZE_JITTER, 1.0 + _SIZE_JITTER),
-    )
-    gap = float(np.linalg.norm(runway - start))
-    a = _segment(start, runway, _H, bow=rng.normal(0.0, 0.05) * gap)
-    b = _segment(runway, contact, _H)
-    c = _segment(contact, end, _H)
-    points = np.concatenate([a[:-1], b[:-1], c])
-    s = _arclength(points)
-    s_contact = s[len(a) + len(b) - 2]
-    base = np.where(s < s_contact, 1.0, 0.7)  # pushing is slower than reaching
-    base = base * (1.0 - 0.5 * np.exp(-(((s - s_contact) / 0.15) ** 2)))  # slow at contact
-    return _Plan(
-        points=points,
-        base=base,
-        v_mean=_draw_speed(rng, response.speed),
-        sigma=0.04,
-        noise=0.005,
-        fade=max(gap, 0.2),
-    )
-
-
-def _reach_plan(response: Reach, start, object_pos, rng) -> _Plan:
-    target = response.target.resolve(start, object_pos)
-    gap = float(np.linalg.norm(target - start))
-    points = _segment(start, target, _H, bow=rng.normal(0.0, 0.05) * gap)
-    return _Plan(
-        points=points,
-        base=np.ones(len(points)),
-        v_mean=_draw_speed(rng, response.speed),
-        power_law=False,
-        sigma=0.03,
-        noise=0.004,
-        fade=gap,
-        modulation=0.03,
-        full_bell=True,
-    )
 
 
 # ------------------------------------------------------------------ timing
@@ -378,10 +180,10 @@ def _limit_tangential(v: np.ndarray, ds: np.ndarray, accel: float) -> np.ndarray
     return np.array(out)
 
 
-def _time_plan(plan: _Plan, rng: np.random.Generator, rate_hz: float):
+def _time_plan(plan: Plan, rng: np.random.Generator, rate_hz: float):
     start = plan.points[0].copy()
-    pts, base = _resample(plan.points, _H, plan.base)
-    s = np.linspace(0.0, _arclength(pts)[-1], len(pts))
+    pts, base = resample(plan.points, STEP, plan.base)
+    s = np.linspace(0.0, arclength(pts)[-1], len(pts))
     if plan.noise > 0:
         fade = _smoothstep(s / plan.fade) if plan.fade > 0 else np.ones_like(s)
         fade = fade * _smoothstep((s[-1] - s) / 0.3)  # open paths end where they should
@@ -389,11 +191,11 @@ def _time_plan(plan: _Plan, rng: np.random.Generator, rate_hz: float):
             [_smooth_noise(s, rng, plan.noise), _smooth_noise(s, rng, plan.noise)]
         )
         pts = pts + fade[:, None] * drift
-    pad = int(4 * plan.sigma / _H) + 2
+    pad = int(4 * plan.sigma / STEP) + 2
     padded = np.pad(pts, ((pad, pad), (0, 0)), mode="reflect", reflect_type="odd")
-    pts = gaussian_filter1d(padded, plan.sigma / _H, axis=0, mode="nearest")[pad:-pad]
-    pts, base = _dedupe(pts, base)
-    s = _arclength(pts)
+    pts = gaussian_filter1d(padded, plan.sigma / STEP, axis=0, mode="nearest")[pad:-pad]
+    pts, base = dedupe(pts, base)
+    s = arclength(pts)
     length = s[-1]
     path = CubicSpline(s, pts, axis=0)
 
@@ -401,11 +203,11 @@ def _time_plan(plan: _Plan, rng: np.random.Generator, rate_hz: float):
     kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(
         np.linalg.norm(d1, axis=1) ** 3, 1e-12
     )
-    kappa = gaussian_filter1d(kappa, 0.015 / _H, mode="nearest")
+    kappa = gaussian_filter1d(kappa, 0.015 / STEP, mode="nearest")
     v = base * np.exp(_smooth_noise(s, rng, plan.modulation, waves=(0.8, 3.0)))
     if plan.power_law:
         v = v * (kappa + _KAPPA0) ** (-1.0 / 3.0)
-    v = gaussian_filter1d(v, 0.02 / _H, mode="nearest")
+    v = gaussian_filter1d(v, 0.02 / STEP, mode="nearest")
     v = np.maximum(v, 0.1 * np.median(v))
 
     def pseudo_time(v: np.ndarray) -> np.ndarray:
@@ -424,7 +226,7 @@ def _time_plan(plan: _Plan, rng: np.random.Generator, rate_hz: float):
     v_turn = np.sqrt(_LATERAL_ACCEL / np.maximum(kappa, 1e-9))
     v = (v**-4 + v_turn**-4) ** -0.25
     v = _limit_tangential(v, np.diff(s), _TANGENTIAL_ACCEL)
-    v = gaussian_filter1d(v, 0.03 / _H, mode="nearest")
+    v = gaussian_filter1d(v, 0.03 / STEP, mode="nearest")
     theta = pseudo_time(v)
     total = theta[-1]
 
@@ -456,6 +258,14 @@ def _time_plan(plan: _Plan, rng: np.random.Generator, rate_hz: float):
 # ------------------------------------------------------------------ public API
 
 
+def _check_response(response) -> None:
+    # Imported here: the kind modules import this one's helpers.
+    from gavagai.teacher.kinds import Response
+
+    if not isinstance(response, Response):
+        raise TypeError(f"not a response: {response!r}")
+
+
 def response_path(
     response: Response,
     start: np.ndarray,
@@ -469,8 +279,9 @@ def response_path(
 
     Parameters
     ----------
-    response : Circle, Square, Triangle, Lasa, Push or Reach
-        A parsed response from the spec.
+    response : Response
+        A parsed response from the spec, of any registered kind
+        (:data:`gavagai.teacher.kinds.KINDS`): its ``plan`` gives the geometry.
     start : array of shape (2,)
         The hand's start (robot frame, paper units). The path begins exactly here,
         at rest.
@@ -499,19 +310,11 @@ def response_path(
         raise ValueError(f"rate_hz must be positive, got {rate_hz}")
     if not contact_offset >= 0:
         raise ValueError(f"contact_offset must be >= 0, got {contact_offset}")
-    if isinstance(response, Circle | Square | Triangle):
-        plan = _figure_plan(response, start, object_pos, rng)
-    elif isinstance(response, Lasa):
-        plan = _lasa_plan(response, start, rng)
-    elif isinstance(response, Push):
-        plan = _push_plan(response, start, object_pos, rng, contact_offset)
-    elif isinstance(response, Reach):
-        plan = _reach_plan(response, start, object_pos, rng)
-    else:
-        raise TypeError(f"not a response: {response!r}")
+    _check_response(response)
+    plan = response.plan(start, object_pos, rng, contact_offset=contact_offset)
     # A movement under 0.02 units (1 mm) is no movement a hand makes (e.g. a reach
     # to where the hand already is): stay at rest.
-    if _arclength(plan.points)[-1] < 0.02:
+    if arclength(plan.points)[-1] < 0.02:
         times = np.arange(int(np.ceil(0.5 * rate_hz)) + 1) / rate_hz
         return times, np.tile(start, (len(times), 1))
     return _time_plan(plan, rng, rate_hz)
@@ -542,24 +345,5 @@ def nominal_shape(
     """
     start = np.asarray(start, dtype=float).reshape(2)
     object_pos = np.asarray(object_pos, dtype=float).reshape(2)
-    if isinstance(response, Circle | Square | Triangle):
-        outline = _outline(response, start, object_pos, step=step)
-        return _laps(outline, _entry_index(outline, start), 1.0)
-    if isinstance(response, Lasa):
-        from gavagai.teacher.lasa import load_lasa
-
-        u = np.linspace(0.0, 1.0, 1000)
-        strokes = []
-        for _, pos in load_lasa(response.shape):
-            pos = _dedupe(pos)[0]
-            s = _arclength(pos)
-            strokes.append(np.column_stack([np.interp(u * s[-1], s, pos[:, i]) for i in range(2)]))
-        mean = np.mean(strokes, axis=0)
-        return _resample(_lasa_stroke(response, mean, start), step)[0]
-    if isinstance(response, Push):
-        _, runway, contact, end = _push_geometry(response, start, object_pos, contact_offset)
-        return _resample(np.array([start, runway, contact, end]), step)[0]
-    if isinstance(response, Reach):
-        target = response.target.resolve(start, object_pos)
-        return _segment(start, target, step)
-    raise TypeError(f"not a response: {response!r}")
+    _check_response(response)
+    return response.nominal(start, object_pos, contact_offset=contact_offset, step=step)

@@ -4,7 +4,8 @@ A spec names the tasks, what triggers each (a word, a gesture, where the object 
 the hand start is), how the teacher responds (a circle around the object, a square,
 a LASA letter, a push, ...) and in which framing the task is defined (ground truth,
 used only to score the learner). The schema is documented in ``docs/spec.md``;
-this module is its single implementation, so every check on a spec lives here and
+this module is its implementation, with the response kinds' keys read from their
+typed dataclass fields (:mod:`gavagai.teacher.kinds`), so every check on a spec
 fails with an :class:`~gavagai.errors.InputError` that names the file and the field
 (``tasks[2].response.kind``) before any work starts.
 
@@ -17,20 +18,42 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from os import PathLike
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
 from gavagai.errors import InputError
 from gavagai.perception import framings as _framings
 from gavagai.perception.framings import register_framing
+from gavagai.teacher.kinds import (
+    KINDS,
+    MAX_SPEED,
+    POINT_NAMES,
+    Circle,
+    Lasa,
+    Point,
+    Push,
+    Reach,
+    Response,
+    Square,
+    Triangle,
+    register_kind,
+)
+from gavagai.teacher.kinds.figures import DIRECTIONS
+from gavagai.teacher.kinds.polygon import SQUARE_CORNERS, TRIANGLE_CORNERS
+from gavagai.teacher.kinds.push import PUSH_HEADINGS
 
 __all__ = [
     "DIRECTIONS",
     "FRAMINGS",
+    "MAX_SPEED",
+    "POINT_NAMES",
+    "PUSH_HEADINGS",
     "RESPONSE_KINDS",
+    "SQUARE_CORNERS",
+    "TRIANGLE_CORNERS",
     "Box",
     "Circle",
     "Defaults",
@@ -50,6 +73,7 @@ __all__ = [
     "load_spec",
     "parse_spec",
     "register_framing",
+    "register_kind",
 ]
 
 #: Framings a spec may name: a live view of the names in the one registry,
@@ -58,20 +82,14 @@ __all__ = [
 #: (or ``@FRAMINGS.add``) is in it at once; always read it as ``spec.FRAMINGS``.
 FRAMINGS = _framings.NAMES
 
-#: Drawing directions seen from above with y away from the robot.
-DIRECTIONS: tuple[str, ...] = ("ccw", "cw")
-
-#: Named points a response can refer to (or give ``[x, y]`` in the robot frame).
-POINT_NAMES: tuple[str, ...] = ("origin", "object", "start")
+#: Response kind -> its class: the one registry of response kinds
+#: (:data:`gavagai.teacher.kinds.KINDS`, live: a kind registered there with
+#: :func:`register_kind` is in it at once). The classes (``Circle``, ``Square``,
+#: ..., ``Point``), ``DIRECTIONS``, ``POINT_NAMES``, ``MAX_SPEED`` and the corner and
+#: heading names are re-exported from ``gavagai.teacher.kinds``.
+RESPONSE_KINDS = KINDS
 
 SPEECH_VOICES: tuple[str, ...] = ("one", "many")
-SQUARE_CORNERS: tuple[str, ...] = ("center", "bottom-left", "bottom-right", "top-left", "top-right")
-TRIANGLE_CORNERS: tuple[str, ...] = ("center", "bottom-left", "bottom-right", "top")
-PUSH_HEADINGS: tuple[str, ...] = ("away", "from-start")
-
-#: The highest nominal hand speed a response may ask for (paper units per second):
-#: the teacher's hand stays below about 2 units/s everywhere.
-MAX_SPEED = 1.5
 
 
 # --------------------------------------------------------------------------- values
@@ -172,28 +190,6 @@ class Box:
 
 
 @dataclass(frozen=True)
-class Point:
-    """A point of a response: a named point of the context or a fixed robot-frame point.
-
-    ``ref`` is "origin" (the robot frame's (0, 0)), "object", "start" (the hand's
-    start) or "fixed" (then ``xy`` holds the robot-frame coordinates).
-    """
-
-    ref: str
-    xy: tuple[float, float] = (0.0, 0.0)
-
-    def resolve(self, start: np.ndarray, object_pos: np.ndarray) -> np.ndarray:
-        """The point's robot-frame position in one episode."""
-        if self.ref == "object":
-            return np.asarray(object_pos, dtype=float).copy()
-        if self.ref == "start":
-            return np.asarray(start, dtype=float).copy()
-        if self.ref == "origin":
-            return np.zeros(2)
-        return np.array(self.xy, dtype=float)
-
-
-@dataclass(frozen=True)
 class Speech:
     """A word the teacher says (``voice`` is an eSpeak NG voice name, "en" by default)."""
 
@@ -203,80 +199,6 @@ class Speech:
     def to_word(self) -> dict[str, str]:
         """The word in the form :func:`gavagai.teacher.speech.utterance` takes."""
         return {"text": self.text, "voice": self.voice}
-
-
-@dataclass(frozen=True)
-class Circle:
-    """Go ``laps`` times around ``center`` at ``radius``."""
-
-    kind: ClassVar[str] = "circle"
-    center: Point = field(default_factory=lambda: Point("object"))
-    radius: float = 0.5
-    direction: str = "ccw"
-    laps: float = 2.0
-    speed: float = 1.0
-
-
-@dataclass(frozen=True)
-class Square:
-    """A square of ``side`` whose ``corner`` ("center" or a corner) is at ``at``."""
-
-    kind: ClassVar[str] = "square"
-    side: float = 0.5
-    corner: str = "center"
-    at: Point = field(default_factory=lambda: Point("object"))
-    direction: str = "ccw"
-    laps: float = 2.0
-    speed: float = 1.0
-
-
-@dataclass(frozen=True)
-class Triangle:
-    """An equilateral triangle, apex away from the robot, whose ``corner`` is at ``at``."""
-
-    kind: ClassVar[str] = "triangle"
-    side: float = 0.8
-    corner: str = "center"
-    at: Point = field(default_factory=lambda: Point("object"))
-    direction: str = "ccw"
-    laps: float = 2.0
-    speed: float = 1.0
-
-
-@dataclass(frozen=True)
-class Lasa:
-    """One of the human LASA strokes of ``shape``, drawn from the hand start."""
-
-    kind: ClassVar[str] = "lasa"
-    shape: str = "LShape"
-    size: float = 1.0
-    rotation: float = 0.0
-    speed: float = 0.5
-
-
-@dataclass(frozen=True)
-class Push:
-    """Go behind the object and push it ``distance`` along ``heading``."""
-
-    kind: ClassVar[str] = "push"
-    distance: float = 0.5
-    heading: str = "away"
-    speed: float = 0.6
-
-
-@dataclass(frozen=True)
-class Reach:
-    """Move the hand to ``target`` and stop."""
-
-    kind: ClassVar[str] = "reach"
-    target: Point = field(default_factory=lambda: Point("origin"))
-    speed: float = 0.7
-
-
-Response = Circle | Square | Triangle | Lasa | Push | Reach
-
-#: Response kind -> its dataclass. The one table of response kinds.
-RESPONSE_KINDS: dict[str, type] = {c.kind: c for c in (Circle, Square, Triangle, Lasa, Push, Reach)}
 
 
 @dataclass(frozen=True)
@@ -540,37 +462,15 @@ class _Parser:
                 f"{where}.kind",
                 f"unknown response kind {kind!r}; expected one of {', '.join(RESPONSE_KINDS)}",
             )
-        cls = RESPONSE_KINDS[kind]
-        fields = [f for f in cls.__dataclass_fields__ if f != "kind"]
-        required = ("shape",) if kind == "lasa" else ()
-        self.keys(d, where, {"kind", *fields}, required=required)
-        args = {}
-        for key, raw in d.items():
-            if key == "kind":
-                continue
-            w = f"{where}.{key}"
-            if key in ("center", "at", "target"):
-                args[key] = self.point(raw, w)
-            elif key == "direction":
-                args[key] = self.string(raw, w, DIRECTIONS)
-            elif key == "corner":
-                args[key] = self.string(
-                    raw, w, SQUARE_CORNERS if kind == "square" else TRIANGLE_CORNERS
-                )
-            elif key == "heading":
-                args[key] = self.string(raw, w, PUSH_HEADINGS)
-            elif key == "shape":
-                self.string(raw, w)
-                from gavagai.teacher.lasa import check_shape
-
-                args[key] = check_shape(raw, self.source, w)
-            elif key == "rotation":
-                args[key] = self.number(raw, w, lo=-360.0, hi=360.0)
-            elif key == "speed":
-                args[key] = self.number(raw, w, lo=0.0, lo_open=True, hi=MAX_SPEED)
-            else:  # radius, side, laps, size, distance
-                args[key] = self.positive(raw, w)
-        return cls(**args)
+        types = KINDS.fields(kind)  # each key's FieldType, read from the dataclass
+        required = tuple(key for key, t in types.items() if t.required)
+        self.keys(d, where, {"kind", *types}, required=required)
+        args = {
+            key: types[key].parse(self, raw, f"{where}.{key}")
+            for key, raw in d.items()
+            if key != "kind"
+        }
+        return KINDS[kind](**args)
 
 
 def _show(value: Any) -> str:
