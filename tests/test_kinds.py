@@ -64,6 +64,10 @@ def _bare(frozen: bool = True, **attrs):
 
 
 def test_registry_refuses_incomplete_or_duplicate_kinds():
+    with pytest.raises(
+        KeyError, match=re.escape("unknown response kind 'spiral'; known: ['circle'")
+    ):
+        KINDS["spiral"]
     with pytest.raises(ValueError, match="already registered"):
         KINDS.add(_bare(kind="circle"))
     with pytest.raises(ValueError, match="implement judge"):

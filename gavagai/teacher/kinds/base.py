@@ -276,7 +276,10 @@ class KindRegistry(Mapping[str, type]):
         self._fields: dict[str, dict[str, FieldType]] = {}
 
     def __getitem__(self, name: str) -> type:
-        return self._items[name]
+        try:
+            return self._items[name]
+        except KeyError:
+            raise KeyError(f"unknown response kind {name!r}; known: {list(self._items)}") from None
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._items)
