@@ -14,6 +14,7 @@ from scipy.optimize import least_squares
 from scipy.spatial import cKDTree
 
 from gavagai.errors import InputError
+from gavagai.teacher.responses import arclength  # the one arc-length helper
 
 __all__ = [
     "BINS",
@@ -31,10 +32,6 @@ __all__ = [
 #: The function named in errors about its arrays.
 SOURCE = "reproduction_success"
 BINS = 36  # polar-angle bins of the radial profiles (10 degrees each)
-
-
-def arclength(p: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
 
 
 def resample(p: np.ndarray, n: int | None = None, step: float | None = None) -> np.ndarray:
@@ -124,6 +121,8 @@ def radial_profile(p: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.nd
 
 
 def as_path(x, field: str, dim: int | None = 2) -> np.ndarray:
+    """``x`` as a finite (T, dim) float array (any width with ``dim`` None), or an
+    :class:`~gavagai.errors.InputError` naming ``field``."""
     a = np.asarray(x, dtype=float)
     if a.ndim != 2 or len(a) < 1 or (dim is not None and a.shape[1] != dim):
         want = f"(T, {dim})" if dim is not None else "(T, d)"
