@@ -1,8 +1,9 @@
 """The geometry of measured paths: arc length, resampling, distances, fits, turns.
 
 Shared by every kind's success metric (``gavagai/teacher/kinds/``) and kept light
-(numpy and scipy only), so that the spec loader, which imports the kinds, does not
-load scikit-learn. Paths are (T, d) arrays in paper units.
+(``scipy.optimize`` and ``scipy.spatial`` are imported where they are used), so
+that the spec loader, which imports the kinds, loads neither them nor
+scikit-learn. Paths are (T, d) arrays in paper units.
 """
 
 from __future__ import annotations
@@ -10,8 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.spatial import cKDTree
 
 from gavagai.errors import InputError
 from gavagai.teacher.responses import arclength  # the one arc-length helper
@@ -52,6 +51,8 @@ def distance_to_polyline(points: np.ndarray, poly: np.ndarray, step: float) -> n
     Densifying to ``step`` makes the error at most ``step / 2`` (callers use 0.5 % of
     the figure's side) at a fraction of the cost of exact point-to-segment distances.
     """
+    from scipy.spatial import cKDTree
+
     dense = resample(poly, step=step)
     return cKDTree(dense).query(points)[0]
 
@@ -77,6 +78,8 @@ def fit_circle(p: np.ndarray) -> tuple[np.ndarray, float]:
     circles on partial or noisy arcs; minimising the orthogonal distances from it
     removes that bias.
     """
+    from scipy.optimize import least_squares
+
     if len(p) < 4 or np.ptp(p, axis=0).max() < 1e-9:  # a point, not an arc
         return p.mean(axis=0), 0.0
     A = np.column_stack([p, np.ones(len(p))])
