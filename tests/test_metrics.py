@@ -132,11 +132,13 @@ def test_singleton_groups_are_not_counted():
     assert r["tasks_recovered"] == 3  # a and c are single demos, each alone in a group
 
 
-def test_grouping_rejects_bad_labels():
-    with pytest.raises(InputError):
-        grouping_scores(["a", "b"], np.array([0, 1, 2]))
-    with pytest.raises(InputError):
-        grouping_scores(["a", "b"], np.array([0, -2]))
+def test_grouping_rejects_bad_labels_as_internal_errors():
+    """Labels come from our learners: a bad one is a bug (traceback, exit 1), so a
+    plain ValueError, never the user-input InputError (exit 2)."""
+    for pred in (np.array([0, 1, 2]), np.array([0, -2])):
+        with pytest.raises(ValueError) as err:
+            grouping_scores(["a", "b"], pred)
+        assert not isinstance(err.value, InputError)
 
 
 @settings(max_examples=30, deadline=None)
@@ -402,7 +404,7 @@ def test_lasa_half_a_stroke_fails_the_endpoint():
 
 
 def test_lasa_needs_demos():
-    with pytest.raises(InputError, match="demos"):
+    with pytest.raises(ValueError, match="demos"):
         run(Lasa(shape="WShape"), np.zeros((5, 2)))
 
 
@@ -441,7 +443,7 @@ def test_push_bad():
     assert run(resp, hand, object_path=far)["failed"] == ["distance"]
     _, short = pushed(resp, START, OBJ, factor=0.4)
     assert run(resp, hand, object_path=short)["failed"] == ["distance"]
-    with pytest.raises(InputError, match="object_path"):
+    with pytest.raises(ValueError, match="object_path"):
         run(resp, hand)
 
 
@@ -476,7 +478,7 @@ def test_success_table_counts_and_means():
     assert t["per_task"]["a"]["rate"] == 1.0 and t["per_task"]["a"]["kind"] == "circle"
     assert t["overall"] == {"n": 3, "n_success": 2, "rate": pytest.approx(2 / 3)}
     json.dumps(t, allow_nan=False)
-    with pytest.raises(InputError):
+    with pytest.raises(ValueError):
         success_table([{**good, "task": None}])
 
 

@@ -33,8 +33,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from sklearn.metrics import adjusted_rand_score
 
-from gavagai.errors import InputError
-from gavagai.evaluation.shapes import SOURCE as _SOURCE
+from gavagai.errors import bad_argument
 from gavagai.evaluation.shapes import as_path as _as_path
 from gavagai.teacher.kinds import Attempt, Circle, Lasa, Push, Reach, Response, Square
 
@@ -68,13 +67,13 @@ CIRCLE, POLYGON, LASA, PUSH, REACH = (
 def _as_labels(labels_pred, n: int) -> np.ndarray:
     pred = np.asarray(labels_pred)
     if pred.shape != (n,):
-        raise InputError(None, "labels_pred", f"expected shape ({n},), got {pred.shape}")
+        raise bad_argument("labels_pred", f"expected shape ({n},), got {pred.shape}")
     if pred.size and not np.issubdtype(pred.dtype, np.integer):
         if not np.all(np.equal(np.mod(pred, 1), 0)):
-            raise InputError(None, "labels_pred", "group labels must be integers (-1: ungrouped)")
+            raise bad_argument("labels_pred", "group labels must be integers (-1: ungrouped)")
         pred = pred.astype(np.int64)
     if np.any(pred < -1):
-        raise InputError(None, "labels_pred", "group labels must be >= -1 (-1: ungrouped)")
+        raise bad_argument("labels_pred", "group labels must be >= -1 (-1: ungrouped)")
     return pred.astype(np.int64)
 
 
@@ -192,7 +191,7 @@ def framing_accuracy(
             try:
                 name = str(group_framings[g])
             except (IndexError, KeyError):
-                raise InputError(None, "group_framings", f"no framing for group {g}") from None
+                raise bad_argument("group_framings", f"no framing for group {g}") from None
         predicted[task] = name
         per_task[task] = bool(name is not None and name == truth)
     n = len(per_task)
@@ -271,15 +270,16 @@ def reproduction_success(  # noqa: PLR0913 (keyword-only)
 
     Raises
     ------
-    InputError
-        For malformed arrays, or a push without ``object_path`` / a LASA response
-        without ``demos`` and ``framed_hand``.
+    ValueError
+        For malformed arrays, or a push without ``object_path`` / a LASA
+        response without ``demos`` and ``framed_hand`` (our code's bug, not
+        user input: a traceback, exit 1).
     """
     start = _as_path(np.reshape(start, (1, -1)), "start")[0]
     obj = _as_path(np.reshape(object_initial, (1, -1)), "object_initial")[0]
     hand = _as_path(hand, "hand")
     if not rate_hz > 0:
-        raise InputError(_SOURCE, "rate_hz", f"must be positive, got {rate_hz}")
+        raise bad_argument("rate_hz", f"must be positive, got {rate_hz}")
     if not isinstance(response, Response):
         raise TypeError(f"not a response: {response!r}")
     attempt = Attempt(start, obj, hand, object_path, demos, framed_hand, rate_hz)
@@ -333,7 +333,7 @@ def success_table(results: Sequence[dict]) -> dict:
     for i, r in enumerate(results):
         name = r.get("task")
         if name is None:
-            raise InputError(None, f"results[{i}].task", "missing: pass task= to the scorer")
+            raise bad_argument(f"results[{i}].task", "missing: pass task= to the scorer")
         by_task[str(name)].append(r)
     per_task = {}
     for name, rs in by_task.items():

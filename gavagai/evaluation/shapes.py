@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from gavagai.errors import InputError
+from gavagai.errors import bad_argument
 from gavagai.teacher.responses import arclength  # the one arc-length helper
 
 __all__ = [
@@ -125,11 +125,11 @@ def radial_profile(p: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def as_path(x, field: str, dim: int | None = 2) -> np.ndarray:
     """``x`` as a finite (T, dim) float array (any width with ``dim`` None), or an
-    :class:`~gavagai.errors.InputError` naming ``field``."""
+    :func:`~gavagai.errors.bad_argument` naming ``field`` (a bug, not user input)."""
     a = np.asarray(x, dtype=float)
     if a.ndim != 2 or len(a) < 1 or (dim is not None and a.shape[1] != dim):
         want = f"(T, {dim})" if dim is not None else "(T, d)"
-        raise InputError(SOURCE, field, f"expected an array of shape {want}, got {a.shape}")
+        raise bad_argument(field, f"expected an array of shape {want}, got {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise InputError(SOURCE, field, "contains NaN or infinite values")
+        raise bad_argument(field, "contains NaN or infinite values")
     return a

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from gavagai.errors import InputError
+from gavagai.errors import bad_argument
 from gavagai.evaluation import shapes
 from gavagai.teacher import workspace as W
 from gavagai.teacher.kinds.base import (
@@ -137,8 +137,7 @@ class Lasa(Response):
 
         demos, framed_hand = attempt.demos, attempt.framed_hand
         if demos is None or framed_hand is None or len(demos) < 1:
-            raise InputError(
-                shapes.SOURCE,
+            raise bad_argument(
                 "demos",
                 "a LASA reproduction is judged against the task's demonstrations: "
                 "give demos and framed_hand",

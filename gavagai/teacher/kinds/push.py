@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
 import numpy as np
 
-from gavagai.errors import InputError
+from gavagai.errors import bad_argument
 from gavagai.evaluation import shapes
 from gavagai.teacher import workspace as W
 from gavagai.teacher.kinds.base import Attempt, Choice, Positive, Response, Speed, register_kind
@@ -129,9 +129,7 @@ class Push(Response):
     def judge(self, attempt: Attempt) -> tuple[dict, dict, dict]:
         """Where the object went: its direction and distance against the asked push."""
         if attempt.object_path is None:
-            raise InputError(
-                shapes.SOURCE, "object_path", "a push is judged by where the object went"
-            )
+            raise bad_argument("object_path", "a push is judged by where the object went")
         path = shapes.as_path(attempt.object_path, "object_path")
         obj = attempt.object_initial
         u = self.heading_vector(attempt.start, obj)
