@@ -19,7 +19,7 @@ from collections.abc import Callable
 from gavagai.errors import InputError, OutOfReach, RenderingUnavailable
 
 #: The command modules, in the order ``gavagai --help`` lists them.
-COMMAND_MODULES = ("replay", "run", "sweep", "generate")
+COMMAND_MODULES = ("replay", "run", "sweep", "generate", "studio")
 
 _Handler = Callable[[argparse.Namespace], int]
 

@@ -1,0 +1,127 @@
+"""The studio's microphone path: words recorded in the page, not typed.
+
+Chromium's fake capture device plays a WAV that eSpeak NG spoke
+(``--use-fake-device-for-media-stream --use-file-for-fake-audio-capture``), so the
+page's real recording code runs: getUserMedia, the audio graph, the WAV encoder,
+the upload; the server resamples it to the learner's rate. One browser per word
+(the fake device plays one file), all on one server and one lesson: the lesson
+is the server's, whatever tab or browser shows it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+from gavagai.teacher import speech
+from tests.studio_support import Server, launch, open_page, shot, state
+from tests.test_studio_browser import (
+    TRUE_FRAMING,
+    arrange,
+    arrangements,
+    go,
+    group_tasks,
+    hand_path,
+    judge,
+    learn,
+)
+from tests.studio_support import draw_demo
+
+pytestmark = pytest.mark.slow
+
+WORDS = {"circle": "flower", "square": "point"}
+
+
+def spoken_wav(folder, word: str):
+    """What the fake microphone plays: a short pause, the word, a longer pause."""
+    sr = speech.SAMPLE_RATE
+    wave = speech.synthesize(word)
+    pad = np.zeros(int(0.3 * sr), np.float32)
+    wav = np.concatenate([pad, wave, pad, pad, pad, pad])
+    path = folder / f"{word}.wav"
+    sf.write(path, np.round(wav * 32767).astype(np.int16), sr, subtype="PCM_16")
+    return path
+
+
+async def record(page) -> dict:
+    """Press Record, let the word be said, press Stop; the upload's answer."""
+    await page.check("#speech-recording")
+    await page.click("#record")
+    await page.wait_for_function(
+        "() => document.getElementById('record-status').textContent === 'recording...'"
+    )
+    await asyncio.sleep(1.2)
+    await page.click("#record")
+    await page.wait_for_function(
+        "() => document.getElementById('record-status').textContent.startsWith('recorded')"
+        " || document.getElementById('status').className === 'error'",
+        timeout=30_000,
+    )
+    return await state(page, "recording")
+
+
+async def teach(tmp_path) -> dict:
+    from playwright.async_api import async_playwright
+
+    out: dict = {"recordings": [], "tests": []}
+    places = arrangements(np.random.default_rng(5))
+    server = Server(tmp_path / "lesson").start()
+    async with async_playwright() as p:
+        for task, word in WORDS.items():
+            browser = await launch(p, spoken_wav(tmp_path, word))
+            page = await open_page(browser, server.url)
+            for obj, start in places:
+                await arrange(page, obj, start)
+                out["recordings"].append(await record(page))
+                await page.fill("#label", task)
+                t, xy = hand_path(task, start, obj)
+                msg = await draw_demo(page, t, xy)
+                assert msg.startswith("Stored"), msg
+            if task == "square":
+                out["learned"] = await learn(page)
+                out["records"] = await state(page, "lesson.records")
+                await shot(page, "06_microphone_groups")
+            await browser.close()
+        for task, obj, start in (
+            ("circle", (0.3, 1.4), (0.1, -1.35)),
+            ("square", (-0.4, 1.7), (0.0, -1.4)),
+        ):
+            browser = await launch(p, spoken_wav(tmp_path, WORDS[task]))
+            page = await open_page(browser, server.url)
+            await arrange(page, obj, start)
+            await record(page)
+            await page.fill("#label", task)
+            out["tests"].append((task, obj, start, await go(page)))
+            await shot(page, f"07_microphone_test_{task}")
+            await browser.close()
+    server.stop()
+    return out
+
+
+@pytest.fixture(scope="module")
+def lesson(tmp_path_factory):
+    return asyncio.run(teach(tmp_path_factory.mktemp("microphone")))
+
+
+def test_recordings_reach_the_server_as_wav_and_hold_the_word(lesson):
+    for rec in lesson["recordings"]:
+        assert rec["sample_rate"] >= 8000 and 1.0 <= rec["duration_s"] <= 1.6
+        assert rec["rms"] > 0.01  # the word, not silence
+
+
+def test_recorded_words_group_and_trigger_the_tasks(lesson):
+    groups = group_tasks(lesson["learned"], lesson["records"])
+    assert groups == {("circle",) * 3: "object", ("square",) * 3: "robot"}
+    for g in lesson["learned"]["groups"]["default"]:
+        assert g["trigger"]["channels"] == ["speech"], g
+
+
+@pytest.mark.parametrize("k", [0, 1])
+def test_recorded_word_reproduces_its_task(lesson, k):
+    task, obj, start, result = lesson["tests"][k]
+    assert result["framing"] == TRUE_FRAMING[task]
+    verdict = judge(task, obj, start, result)
+    assert verdict["success"], verdict

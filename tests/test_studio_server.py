@@ -1,0 +1,275 @@
+"""The studio server without a person: refusals, a killed server, the lesson folder, the CLI.
+
+Every refusal must name what is wrong and store nothing; a server killed with
+SIGKILL at random moments while demonstrations arrive must leave a lesson that
+the dataset loader reads whole, with no file that no record names.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+from gavagai.teacher.dataset import load_dataset
+from gavagai.teacher.demos import Episode
+from tests.studio_support import (
+    ROOT,
+    Server,
+    circle_path,
+    draw_demo,
+    launch,
+    open_page,
+    shot,
+)
+
+START, OBJECT = [0.0, -1.4], [0.2, 1.5]
+
+
+def path_body(t, xy, **context) -> dict:
+    """A demonstration request as the page sends it, sampled at 100 Hz."""
+    tt = np.arange(0, t[-1], 0.01)
+    xy = np.c_[np.interp(tt, t, xy[:, 0]), np.interp(tt, t, xy[:, 1])]
+    body = {"object": OBJECT, "start": START, "speech": {"kind": "none"}, "gesture": None}
+    return {**body, **context, "path": {"t": tt.tolist(), "xy": xy.tolist()}}
+
+
+def wav(seconds: float, rate: int = 48_000, channels: int = 1) -> bytes:
+    buf = io.BytesIO()
+    n = int(seconds * rate)
+    x = 0.1 * np.sin(np.arange(n) * 0.05)[:, None].repeat(channels, 1)
+    sf.write(buf, x, rate, format="WAV", subtype="PCM_16")
+    return buf.getvalue()
+
+
+def lesson_files(folder) -> set[str]:
+    return {
+        f"{p.parent.name}/{p.name}"
+        for sub in ("audio", "paths", "gestures")
+        if (folder / sub).is_dir()
+        for p in (folder / sub).iterdir()
+    }
+
+
+def named_files(folder) -> set[str]:
+    mpath = folder / "manifest.json"
+    if not mpath.exists():
+        return set()
+    recs = json.loads(mpath.read_text())["records"]
+    return {r[k] for r in recs for k in ("audio", "path", "gesture") if r.get(k)}
+
+
+@pytest.fixture
+def server(tmp_path):
+    s = Server(tmp_path / "lesson").start()
+    yield s
+    s.stop()
+
+
+# --------------------------------------------------------------------------- refusals
+def _bad_demos() -> list[tuple[dict | bytes, int, str]]:
+    t, xy = circle_path(START, OBJECT)
+    good = path_body(t, xy)
+    p = good["path"]
+    slow = {"t": p["t"][::10], "xy": p["xy"][::10]}
+    back = {"t": p["t"][:5] + [p["t"][2]] + p["t"][6:], "xy": p["xy"]}
+    moved = {"t": p["t"], "xy": [[x + 0.5, y] for x, y in p["xy"]]}
+    return [
+        (b"{not json", 400, "not JSON"),
+        (b"\xff\xfe", 400, "not JSON"),
+        ([], 422, "expected a JSON object"),
+        ({}, 422, "object: expected [x, y]"),
+        ({**good, "object": [float("nan"), 1.0]}, 422, "object: expected [x, y]"),
+        ({**good, "object": [9.0, 9.0]}, 422, "off the table"),
+        ({**good, "start": [0.0, -4.0]}, 422, "out of the arm's reach"),
+        ({**good, "path": None}, 422, "path: expected"),
+        ({**good, "path": {"t": [0, 1], "xy": [[0, 0]]}}, 422, "one [x, y] per time"),
+        ({**good, "path": back}, 422, "times must increase"),
+        ({**good, "path": slow}, 422, "sampled at 10 Hz"),
+        ({**good, "path": moved}, 422, "must begin at the hand start"),
+        ({**good, "speech": {"kind": "shout"}}, 422, "speech: expected an object with kind"),
+        ({**good, "speech": {"kind": "word", "text": ""}}, 422, "speech.text"),
+        ({**good, "speech": {"kind": "word", "text": "hi", "voice": "klingon"}}, 422, "klingon"),
+        ({**good, "speech": {"kind": "recording", "recording": "r9"}}, 422, "unknown recording"),
+        ({**good, "gesture": {"kind": "drawn", "points": [[0, 0]] * 3}}, 422, "10-4000 points"),
+        ({**good, "gesture": {"kind": "lasa", "shape": "../etc"}}, 422, "unknown LASA shape"),
+        ({**good, "label": 7}, 422, "label"),
+        ({**good, "contact": "yes"}, 422, "contact"),
+    ]
+
+
+def declared(server, path: str, n: int) -> tuple[int, dict]:
+    """A request whose headers announce ``n`` bytes: refused before the body is read."""
+    import http.client
+
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=30)
+    conn.putrequest("POST", path)
+    conn.putheader("Content-Length", str(n))
+    conn.endheaders()
+    r = conn.getresponse()
+    out = r.status, json.loads(r.read())
+    conn.close()
+    return out
+
+
+def test_malformed_demonstrations_are_refused_and_nothing_is_stored(server):
+    for body, status, words in _bad_demos():
+        raw = body if isinstance(body, bytes) else json.dumps(body).encode()
+        code, answer = server.request("POST", "/api/demos", raw)
+        assert (code, words in answer.get("error", "")) == (status, True), (answer, words)
+    code, answer = declared(server, "/api/demos", 2_500_000)
+    assert code == 413 and "at most 2000000" in answer["error"]
+    assert server.request("GET", "/api/lesson")[1]["records"] == []
+    assert lesson_files(server.folder) == set()
+    assert not (server.folder / "manifest.json").exists()
+
+
+def test_bad_uploads_are_refused(server):
+    cases = [
+        (b"hello, not a sound", 422, "not a WAV file"),
+        (b"RIFF\x00\x00\x00\x00WAVE" + b"\x00" * 64, 422, "unreadable WAV"),
+        (wav(8.0, rate=8000), 422, "8.00 s long; expected 0.2-5 s"),
+        (wav(0.05), 422, "0.05 s long"),
+    ]
+    for data, status, words in cases:
+        code, answer = server.request("POST", "/api/recordings", data, "audio/wav")
+        assert (code, words in answer.get("error", "")) == (status, True), (answer, words)
+    code, answer = declared(server, "/api/recordings", 1_500_000)
+    assert code == 413 and "at most 1000000" in answer["error"]
+    code, answer = server.request("POST", "/api/recordings", wav(1.0, channels=2), "audio/wav")
+    assert code == 200 and answer["duration_s"] == 1.0 and answer["sample_rate"] == 48_000
+    assert lesson_files(server.folder) == set()  # an upload alone is not stored
+
+
+def test_every_other_endpoint_refuses_malformed_requests(server):
+    get, post = (lambda p: server.request("GET", p)), (lambda p, b: server.request("POST", p, b))
+    assert get("/api/pose?x=a&y=1")[0] == 400
+    assert get("/api/pose?x=0")[0] == 400
+    assert get("/api/pose?x=0&y=-1.4")[1]["joints"][-1] == pytest.approx(START, abs=1e-3)
+    assert get("/api/pose?x=40&y=0")[1]["joints"] is None
+    assert get("/api/speech?text=")[0] == 422
+    assert "klingon" in get("/api/speech?text=hi&voice=klingon")[1]["error"]
+    assert get("/api/jobs/j9999")[0] == 404
+    assert get("/api/videos/..%2Fmanifest.json")[0] == 404
+    assert get("/api/videos/t000-default.mp4")[0] == 404
+    assert server.request("DELETE", "/api/demos/d000")[0] == 404
+    code, answer = post("/api/tests", {"object": OBJECT, "start": START})
+    assert code == 422 and "press Learn first" in answer["error"]
+    code, job = post("/api/learn", None)
+    assert code == 202
+    while job["state"] in ("queued", "running"):
+        time.sleep(0.1)
+        job = get(f"/api/jobs/{job['job']}")[1]
+    assert job["state"] == "failed" and "at least two demonstrations" in job["error"]
+    assert lesson_files(server.folder) == set()
+
+
+def test_an_out_of_reach_or_too_fast_drag_is_refused_in_the_page(server):
+    from playwright.async_api import async_playwright
+
+    async def drags():
+        async with async_playwright() as p:
+            browser = await launch(p)
+            page = await open_page(browser, server.url)
+            t = np.linspace(0, 1.0, 50)
+            down = np.c_[np.zeros(50), np.linspace(-1.4, -3.0, 50)]  # below the reach
+            out = [await draw_demo(page, t, down)]
+            await shot(page, "08_refused_out_of_reach")
+            fast = np.c_[np.linspace(0, 3.0, 50), np.full(50, -1.4)]  # 3 units in 0.4 s
+            out.append(await draw_demo(page, t * 0.4, fast))
+            out.append(await page.locator("#demo-list li").count())
+            await browser.close()
+            return out
+
+    reach, fast, listed = asyncio.run(drags())
+    assert reach.startswith("Refused, nothing stored") and "out of reach at (0.00, -2.7" in reach
+    assert fast.startswith("Refused, nothing stored") and "too fast for the arm" in fast
+    assert listed == 0 and lesson_files(server.folder) == set()
+
+
+# --------------------------------------------------------------------------- killed server
+def test_a_killed_server_leaves_no_half_written_demonstration(tmp_path):
+    rng = np.random.default_rng(3)
+    folder = tmp_path / "lesson"
+    accepted = 0
+    for _ in range(4):
+        server = Server(folder).start()
+        n_before = len(server.request("GET", "/api/lesson")[1]["records"])
+        assert n_before == accepted or n_before == accepted + 1  # one may land as it dies
+        accepted = n_before
+        answers = []
+
+        def teach(server=server, answers=answers):
+            while True:
+                start = [float(v) for v in rng.uniform([-0.2, -1.5], [0.2, -1.3])]
+                t, xy = circle_path(start, OBJECT, laps=1.0)
+                try:
+                    answers.append(
+                        server.request("POST", "/api/demos", path_body(t, xy, start=start))[0]
+                    )
+                except OSError:
+                    return
+
+        worker = threading.Thread(target=teach, daemon=True)
+        worker.start()
+        time.sleep(rng.uniform(0.5, 2.5))
+        server.kill()
+        worker.join(30)
+        accepted += answers.count(200)
+    server = Server(folder).start()
+    records = server.request("GET", "/api/lesson")[1]["records"]
+    server.stop()
+    assert len(records) in (accepted, accepted + 1) and len(records) >= 3
+    episodes = load_dataset(folder)  # every record whole
+    assert [ep.id for ep in episodes] == [r["id"] for r in records]
+    assert lesson_files(folder) == named_files(folder)
+    assert not list(folder.glob(".*.part")) and not list(folder.glob("*/.*.part"))
+
+
+def test_reopening_removes_files_no_record_names(tmp_path):
+    from gavagai.studio.lesson import Lesson
+
+    lesson = Lesson(tmp_path / "lesson")
+    ep = Episode(
+        "", "demo", "a", np.zeros(2), np.array([0.0, -1.4]), np.zeros(2205, np.float32), 22050
+    )
+    ep.path_t, ep.path_xy = np.array([0.0, 0.5]), np.array([[0.0, -1.4], [0.1, -1.4]])
+    lesson.add(ep, {})
+    # what a server killed between a record's files and the manifest leaves
+    (tmp_path / "lesson" / "audio" / "d001.wav").write_bytes(b"RIFF")
+    (tmp_path / "lesson" / "paths" / ".d001.npz.x1.part").write_bytes(b"half")
+    again = Lesson(tmp_path / "lesson")
+    assert [r["id"] for r in again.records] == ["d000"]
+    assert lesson_files(tmp_path / "lesson") == {"audio/d000.wav", "paths/d000.npz"}
+    assert again.delete("d000")["id"] == "d000"
+    assert lesson_files(tmp_path / "lesson") == set() and Lesson(tmp_path / "lesson").records == []
+
+
+# --------------------------------------------------------------------------- the command
+@pytest.mark.parametrize(
+    ("flags", "words"),
+    [
+        (["--host", "not an address"], "--host: 'not an address' is not an IP address"),
+        (["--port", "70000"], "--port: 70000 is not a TCP port"),
+        (["--data", "README.md"], "not a folder"),
+        (["--data", "docs"], "holds files but no manifest.json"),
+    ],
+)
+def test_bad_flags_are_one_line_and_exit_2(flags, words):
+    proc = subprocess.run(
+        [sys.executable, "-m", "gavagai.cli", "studio", *flags],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert proc.returncode == 2 and words in proc.stderr and len(proc.stderr.splitlines()) == 1
