@@ -16,8 +16,10 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/gavagai run experiments/exp1.toml --force
 
-# Lint and format are part of the tests (CI runs `make test`).
+# Lint and format are part of the tests (CI runs `make test`). The studio's browser
+# tests drive Debian's Chromium through Playwright: installed here when missing.
 test: $(STAMP)
+	command -v chromium >/dev/null || (apt-get update && apt-get install -y chromium)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest

@@ -50,7 +50,7 @@ class Server:
     def start(self, timeout: float = 60.0) -> Server:
         env = {**os.environ, "PYTHONPATH": str(ROOT)}
         cmd = [sys.executable, "-m", "gavagai.cli", "studio", "--data", str(self.folder)]
-        self.log = open(self.folder.parent / f"server-{self.port}.log", "ab")  # noqa: SIM115
+        self.log = open(self.folder.parent / f"server-{self.port}.log", "ab")
         self.proc = subprocess.Popen(
             [*cmd, "--port", str(self.port)], env=env, stdout=self.log, stderr=self.log
         )
@@ -243,7 +243,8 @@ async def drag_marker(page, what: str, to) -> None:
     want = "window.studio.state.joints[3]" if what == "start" else f"window.studio.state.{what}"
     try:
         await page.wait_for_function(
-            f"to => {{ const p = {want}; return p && Math.hypot(p[0] - to[0], p[1] - to[1]) < 0.03; }}",
+            f"to => {{ const p = {want};"
+            " return p && Math.hypot(p[0] - to[0], p[1] - to[1]) < 0.03; }",
             arg=[float(to[0]), float(to[1])],
             timeout=10_000,
         )

@@ -69,6 +69,20 @@ def test_wheel_installs_into_fresh_venv_and_replays_from_elsewhere(tmp_path):
     ).split()
     assert all(Path(w).is_relative_to(venv) for w in where), where
 
+    # The studio's page and its files are package data: served from the wheel.
+    serve = (
+        "import urllib.request as u, threading, time, uvicorn;"
+        "from gavagai.studio.app import make_app;"
+        "s = uvicorn.Server(uvicorn.Config(make_app('lesson'), port=0, log_level='error'));"
+        "threading.Thread(target=s.run, daemon=True).start();"
+        "[time.sleep(0.1) for _ in range(600) if not s.started];"
+        "port = s.servers[0].sockets[0].getsockname()[1];"
+        "get = lambda p: u.urlopen(f'http://127.0.0.1:{port}{p}').read().decode();"
+        "print('gavagai studio' in get('/'), 'pagePoint' in get('/static/studio.js'));"
+        "s.should_exit = True"
+    )
+    assert _run([py, "-c", serve], elsewhere).split() == ["True", "True"]
+
     t = np.linspace(0, 2, 41)
     rows = "\n".join(f"{a},{0.4 * a},{-1.4 + 0.5 * a}" for a in t)
     (elsewhere / "path.csv").write_text("t,x,y\n" + rows + "\n")

@@ -15,6 +15,7 @@ must learn from the folder. Screenshots go to renders/studio/.
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import subprocess
 import sys
@@ -56,7 +57,7 @@ def z_gesture(rng) -> np.ndarray:
     """A "Z" on the pad (the third task's trigger), as a hand draws it: never twice alike."""
     corners = np.array([(-0.6, 0.6), (0.6, 0.6), (-0.6, -0.6), (0.6, -0.6)])
     corners = corners * rng.uniform(0.8, 1.1) + rng.normal(0, 0.04, corners.shape)
-    return np.concatenate([np.linspace(a, b, 15) for a, b in zip(corners, corners[1:])])
+    return np.concatenate([np.linspace(a, b, 15) for a, b in itertools.pairwise(corners)])
 
 
 def hand_path(task: str, start, obj) -> tuple[np.ndarray, np.ndarray]:
@@ -148,7 +149,7 @@ def group_tasks(learned: dict, records: list[dict], learner: str = "default") ->
     }
 
 
-async def teach(tmp_path) -> dict:  # noqa: C901 (one lesson, told in order)
+async def teach(tmp_path) -> dict:
     from playwright.async_api import async_playwright
 
     rng = np.random.default_rng(12)

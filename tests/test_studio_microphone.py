@@ -17,7 +17,7 @@ import pytest
 import soundfile as sf
 
 from gavagai.teacher import speech
-from tests.studio_support import Server, launch, open_page, shot, state
+from tests.studio_support import Server, draw_demo, launch, open_page, shot, state
 from tests.test_studio_browser import (
     TRUE_FRAMING,
     arrange,
@@ -28,7 +28,6 @@ from tests.test_studio_browser import (
     judge,
     learn,
 )
-from tests.studio_support import draw_demo
 
 pytestmark = pytest.mark.slow
 

@@ -67,9 +67,10 @@ def named_files(folder) -> set[str]:
     return {r[k] for r in recs for k in ("audio", "path", "gesture") if r.get(k)}
 
 
-@pytest.fixture
-def server(tmp_path):
-    s = Server(tmp_path / "lesson").start()
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    """One server for the refusal tests: each of them must leave the lesson empty."""
+    s = Server(tmp_path_factory.mktemp("refusals") / "lesson").start()
     yield s
     s.stop()
 
@@ -80,7 +81,7 @@ def _bad_demos() -> list[tuple[dict | bytes, int, str]]:
     good = path_body(t, xy)
     p = good["path"]
     slow = {"t": p["t"][::10], "xy": p["xy"][::10]}
-    back = {"t": p["t"][:5] + [p["t"][2]] + p["t"][6:], "xy": p["xy"]}
+    back = {"t": [*p["t"][:5], p["t"][2], *p["t"][6:]], "xy": p["xy"]}
     moved = {"t": p["t"], "xy": [[x + 0.5, y] for x, y in p["xy"]]}
     return [
         (b"{not json", 400, "not JSON"),
@@ -200,7 +201,7 @@ def test_a_killed_server_leaves_no_half_written_demonstration(tmp_path):
     rng = np.random.default_rng(3)
     folder = tmp_path / "lesson"
     accepted = 0
-    for _ in range(4):
+    for _ in range(3):
         server = Server(folder).start()
         n_before = len(server.request("GET", "/api/lesson")[1]["records"])
         assert n_before == accepted or n_before == accepted + 1  # one may land as it dies

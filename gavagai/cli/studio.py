@@ -49,13 +49,13 @@ def _check(args) -> None:
 
 
 def cmd_studio(args: argparse.Namespace) -> int:
+    _check(args)
     import signal
 
     import uvicorn
 
     from gavagai.studio.app import make_app
 
-    _check(args)
     app = make_app(args.data)  # opening a damaged lesson is an InputError, before serving
     n = len(app.state.studio.lesson.records)
     print(f"gavagai studio: lesson {args.data} ({n} records)", file=sys.stderr)

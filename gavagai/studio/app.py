@@ -207,118 +207,140 @@ def _pose(env, x: float, y: float) -> list | None:
     return np.round(units.to_paper(np.array(pts)), 4).tolist()
 
 
+async def _guarded(fn, *args) -> Response:
+    """Run ``fn`` off the event loop; a refusal becomes its JSON answer."""
+    try:
+        return JSONResponse(await run_in_threadpool(fn, *args))
+    except RequestTooLarge as exc:
+        return _error(exc, 413)
+    except InputError as exc:
+        return _error(exc)
+
+
+async def _with_json(request: Request, fn) -> Response:
+    try:
+        body = await _json(request)
+    except RequestTooLarge as exc:
+        return _error(exc, 413)
+    except InputError as exc:
+        return _error(exc, 400)
+    return await _guarded(fn, body)
+
+
+def _studio(request: Request) -> Studio:
+    return request.app.state.studio
+
+
+async def index(request: Request) -> Response:
+    return FileResponse(Path(__file__).parent / "static" / "index.html")
+
+
+async def config(request: Request) -> Response:
+    return JSONResponse(_studio(request).config())
+
+
+async def lesson(request: Request) -> Response:
+    return await _guarded(_studio(request).lesson_view)
+
+
+async def pose(request: Request) -> Response:
+    try:
+        x, y = float(request.query_params["x"]), float(request.query_params["y"])
+        if not (np.isfinite(x) and np.isfinite(y)):
+            raise ValueError
+    except (KeyError, ValueError):
+        return _error(InputError(None, "x, y", "expected two finite numbers"), 400)
+    return JSONResponse({"joints": _pose(_studio(request).env, x, y)})
+
+
+async def speak(request: Request) -> Response:
+    from gavagai.teacher import speech
+
+    text = request.query_params.get("text", "")
+    voice = request.query_params.get("voice", "en")
+    n = teach.LIMITS["max_word_chars"]
+    if not text.strip() or len(text) > n:
+        return _error(InputError(None, "text", f"type a word of 1-{n} characters"))
+    if problem := speech.voice_problem(voice):
+        return _error(InputError(None, "voice", problem))
+    wave = await run_in_threadpool(speech.synthesize, text.strip(), voice=voice)
+    return Response(wav_bytes(wave), media_type="audio/wav")
+
+
+async def recordings(request: Request) -> Response:
+    try:
+        data = await _body(request, teach.LIMITS["max_upload_bytes"])
+    except RequestTooLarge as exc:
+        return _error(exc, 413)
+    return await _guarded(_studio(request).recordings.add, data)
+
+
+async def demos(request: Request) -> Response:
+    return await _with_json(request, _studio(request).add_demo)
+
+
+async def delete_demo(request: Request) -> Response:
+    rec = await run_in_threadpool(_studio(request).lesson.delete, request.path_params["id"])
+    if rec is None:
+        return _error(InputError(None, "id", "no such record"), 404)
+    return JSONResponse({"deleted": rec["id"]})
+
+
+async def learn(request: Request) -> Response:
+    return JSONResponse(_studio(request).start_learn(), status_code=202)
+
+
+async def tests(request: Request) -> Response:
+    resp = await _with_json(request, _studio(request).start_test)
+    if resp.status_code == 200:
+        resp.status_code = 202
+    return resp
+
+
+async def job(request: Request) -> Response:
+    j = _studio(request).jobs.get(request.path_params["id"])
+    if j is None:
+        return _error(InputError(None, "job", "no such job"), 404)
+    return JSONResponse(j.view())
+
+
+async def video(request: Request) -> Response:
+    """A test's video: the name must be one the server made for a test it holds."""
+    studio = _studio(request)
+    m = _VIDEO.fullmatch(request.path_params["name"])
+    ids = {r["id"] for r in studio.lesson.snapshot()[1]}
+    path = studio.video_dir / m.group(0) if m and m.group(1) in ids else None
+    if path is None or not path.is_file():
+        return _error(InputError(None, "video", "no such video"), 404)
+    return FileResponse(path, media_type="video/mp4")
+
+
+ROUTES = [
+    Route("/", index),
+    Route("/api/config", config),
+    Route("/api/lesson", lesson),
+    Route("/api/pose", pose),
+    Route("/api/speech", speak),
+    Route("/api/recordings", recordings, methods=["POST"]),
+    Route("/api/demos", demos, methods=["POST"]),
+    Route("/api/demos/{id}", delete_demo, methods=["DELETE"]),
+    Route("/api/learn", learn, methods=["POST"]),
+    Route("/api/tests", tests, methods=["POST"]),
+    Route("/api/jobs/{id}", job),
+    Route("/api/videos/{name}", video),
+    Mount("/static", StaticFiles(packages=[("gavagai.studio", "static")]), name="static"),
+]
+
+
 def make_app(folder: str | Path) -> Starlette:
     """The studio's ASGI app on the lesson folder ``folder``."""
     studio = Studio(folder)
-
-    async def guarded(fn, *args):
-        try:
-            return JSONResponse(await run_in_threadpool(fn, *args))
-        except RequestTooLarge as exc:
-            return _error(exc, 413)
-        except InputError as exc:
-            return _error(exc)
-
-    async def index(request: Request) -> Response:
-        return FileResponse(Path(__file__).parent / "static" / "index.html")
-
-    async def config(request: Request) -> Response:
-        return JSONResponse(studio.config())
-
-    async def lesson(request: Request) -> Response:
-        return await guarded(studio.lesson_view)
-
-    async def pose(request: Request) -> Response:
-        try:
-            x, y = float(request.query_params["x"]), float(request.query_params["y"])
-            if not (np.isfinite(x) and np.isfinite(y)):
-                raise ValueError
-        except (KeyError, ValueError):
-            return _error(InputError(None, "x, y", "expected two finite numbers"), 400)
-        return JSONResponse({"joints": _pose(studio.env, x, y)})
-
-    async def speak(request: Request) -> Response:
-        from gavagai.teacher import speech
-
-        text = request.query_params.get("text", "")
-        voice = request.query_params.get("voice", "en")
-        n = teach.LIMITS["max_word_chars"]
-        if not text.strip() or len(text) > n:
-            return _error(InputError(None, "text", f"type a word of 1-{n} characters"))
-        if problem := speech.voice_problem(voice):
-            return _error(InputError(None, "voice", problem))
-        wave = await run_in_threadpool(speech.synthesize, text.strip(), voice=voice)
-        return Response(wav_bytes(wave), media_type="audio/wav")
-
-    async def recordings(request: Request) -> Response:
-        try:
-            data = await _body(request, teach.LIMITS["max_upload_bytes"])
-        except RequestTooLarge as exc:
-            return _error(exc, 413)
-        return await guarded(studio.recordings.add, data)
-
-    async def with_json(request: Request, fn) -> Response:
-        try:
-            body = await _json(request)
-        except RequestTooLarge as exc:
-            return _error(exc, 413)
-        except InputError as exc:
-            return _error(exc, 400)
-        return await guarded(fn, body)
-
-    async def demos(request: Request) -> Response:
-        return await with_json(request, studio.add_demo)
-
-    async def delete_demo(request: Request) -> Response:
-        rec = await run_in_threadpool(studio.lesson.delete, request.path_params["id"])
-        if rec is None:
-            return _error(InputError(None, "id", "no such record"), 404)
-        return JSONResponse({"deleted": rec["id"]})
-
-    async def learn(request: Request) -> Response:
-        return JSONResponse(studio.start_learn(), status_code=202)
-
-    async def tests(request: Request) -> Response:
-        resp = await with_json(request, studio.start_test)
-        if resp.status_code == 200:
-            resp.status_code = 202
-        return resp
-
-    async def job(request: Request) -> Response:
-        j = studio.jobs.get(request.path_params["id"])
-        if j is None:
-            return _error(InputError(None, "job", "no such job"), 404)
-        return JSONResponse(j.view())
-
-    async def video(request: Request) -> Response:
-        m = _VIDEO.fullmatch(request.path_params["name"])
-        ids = {r["id"] for r in studio.lesson.snapshot()[1]}
-        path = studio.video_dir / m.group(0) if m and m.group(1) in ids else None
-        if path is None or not path.is_file():
-            return _error(InputError(None, "video", "no such video"), 404)
-        return FileResponse(path, media_type="video/mp4")
-
-    routes = [
-        Route("/", index),
-        Route("/api/config", config),
-        Route("/api/lesson", lesson),
-        Route("/api/pose", pose),
-        Route("/api/speech", speak),
-        Route("/api/recordings", recordings, methods=["POST"]),
-        Route("/api/demos", demos, methods=["POST"]),
-        Route("/api/demos/{id}", delete_demo, methods=["DELETE"]),
-        Route("/api/learn", learn, methods=["POST"]),
-        Route("/api/tests", tests, methods=["POST"]),
-        Route("/api/jobs/{id}", job),
-        Route("/api/videos/{name}", video),
-        Mount("/static", StaticFiles(packages=[("gavagai.studio", "static")]), name="static"),
-    ]
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
         yield
         studio.jobs.shutdown()
 
-    app = Starlette(routes=routes, lifespan=lifespan)
+    app = Starlette(routes=ROUTES, lifespan=lifespan)
     app.state.studio = studio
     return app
