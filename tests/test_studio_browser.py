@@ -158,6 +158,7 @@ async def teach(tmp_path) -> dict:
     async with async_playwright() as p:
         browser = await launch(p)
         page = await open_page(browser, server.url)
+        other_tab = await open_page(browser, server.url)
         words = {"circle": "flower", "square": "point", "triangle": None}
         places = arrangements(rng)
         plan = [(task, place) for place in places for task in ("circle", "square")]
@@ -166,6 +167,12 @@ async def teach(tmp_path) -> dict:
             assert msg.startswith("Stored"), msg
             if n == 2:
                 await shot(page, "01_teaching")
+                await other_tab.wait_for_function(  # a second tab follows the lesson
+                    "() => document.querySelectorAll('#demo-list li').length === 3"
+                )
+                out["other_tab"] = await other_tab.locator("#demo-list li").all_inner_texts()
+                await other_tab.close()
+                out["this_tab"] = await page.locator("#demo-list li").all_inner_texts()
                 await page.reload()  # mid-lesson: nothing lost
                 await page.wait_for_selector("body[data-ready='1']")
                 out["after_reload"] = await page.locator("#demo-list li").count()
@@ -186,6 +193,11 @@ async def teach(tmp_path) -> dict:
         for obj, start in places:  # the third task: silence and a gesture drawn on the pad
             msg = await demonstrate(page, "triangle", None, obj, start, rng)
             assert msg.startswith("Stored"), msg
+        await page.click("#go")  # the model no longer matches the lesson
+        await page.wait_for_function(
+            "() => document.getElementById('status').className === 'error'"
+        )
+        out["stale"] = await page.inner_text("#status")
         out["learned3"] = await learn(page)
         out["records3"] = await state(page, "lesson.records")
         obj, start = (0.2, 1.6), (0.0, -1.3)
@@ -218,6 +230,10 @@ def test_reload_mid_lesson_shows_every_demonstration(lesson):
     assert lesson["after_reload"] == 3
 
 
+def test_a_second_tab_shows_the_same_lesson(lesson):
+    assert lesson["other_tab"] == lesson["this_tab"] and len(lesson["this_tab"]) == 3
+
+
 def test_learn_finds_the_two_mouse_taught_tasks_with_their_framings(lesson):
     groups = group_tasks(lesson["learned2"], lesson["records2"])
     assert groups == {("circle",) * 3: "object", ("square",) * 3: "robot"}
@@ -234,6 +250,10 @@ def test_test_contexts_reproduce_each_task(lesson, k):
     verdict = judge(task, obj, start, result)
     assert verdict["success"], verdict
     assert result["video"].endswith(".mp4") and result["failure"] is None
+
+
+def test_a_test_before_learning_the_new_demonstrations_is_refused(lesson):
+    assert "the lesson changed since Learn: press Learn again" in lesson["stale"]
 
 
 def test_a_drawn_gesture_triggers_a_third_task(lesson):

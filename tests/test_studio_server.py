@@ -156,6 +156,10 @@ def test_every_other_endpoint_refuses_malformed_requests(server):
     assert get("/api/pose?x=0")[0] == 400
     assert get("/api/pose?x=0&y=-1.4")[1]["joints"][-1] == pytest.approx(START, abs=1e-3)
     assert get("/api/pose?x=40&y=0")[1]["joints"] is None
+    import urllib.request
+
+    with urllib.request.urlopen(server.url + "/api/speech?text=flower&voice=en") as r:
+        assert r.headers["Content-Type"] == "audio/wav" and r.read(4) == b"RIFF"
     assert get("/api/speech?text=")[0] == 422
     assert "klingon" in get("/api/speech?text=hi&voice=klingon")[1]["error"]
     assert get("/api/jobs/j9999")[0] == 404
@@ -274,3 +278,25 @@ def test_bad_flags_are_one_line_and_exit_2(flags, words):
         check=False,
     )
     assert proc.returncode == 2 and words in proc.stderr and len(proc.stderr.splitlines()) == 1
+
+
+def test_a_lasa_gesture_and_a_typed_word_are_stored_as_the_learner_reads_them(tmp_path):
+    from gavagai.studio.app import Studio
+
+    studio = Studio(tmp_path / "lesson")
+    t, xy = circle_path(START, OBJECT, laps=0.5)
+    body = path_body(
+        t,
+        xy,
+        speech={"kind": "word", "text": "flower", "voice": "en+f2"},
+        gesture={"kind": "lasa", "shape": "Sshape"},
+    )
+    answer = studio.add_demo(body)
+    assert answer["record"]["task"] == "flower" and answer["tracking"]["tracking_max"] < 0.01
+    again = studio.add_demo(body)["record"]["id"]  # the same request, the same episode
+    a, b = load_dataset(tmp_path / "lesson")
+    assert a.gesture.shape[1] == 2 and len(a.gesture) > 10 and a.perceived["hand"].shape[1] == 2
+    assert np.array_equal(a.audio, b.audio) and np.array_equal(a.gesture, b.gesture)
+    assert np.sqrt(np.mean(a.audio**2)) > 0.01  # the word, spoken
+    studio.lesson.delete(again)
+    assert [ep.id for ep in load_dataset(tmp_path / "lesson")] == ["d000"]

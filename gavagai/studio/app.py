@@ -101,7 +101,17 @@ class Studio:
         learned = None
         if model is not None:
             learned = {"version": model.version, "groups": model.groups}
-        return {"version": version, "records": out, "learned": learned}
+        return {
+            "version": version,
+            "revision": self.revision(),
+            "records": out,
+            "learned": learned,
+        }
+
+    def revision(self) -> list:
+        """What changes whenever the lesson or the learned model does (for polling)."""
+        model = self.jobs.model
+        return [self.lesson.revision, None if model is None else id(model)]
 
     # ------------------------------------------------------------------ actions
     def add_demo(self, body) -> dict:
@@ -243,6 +253,10 @@ async def lesson(request: Request) -> Response:
     return await _guarded(_studio(request).lesson_view)
 
 
+async def revision(request: Request) -> Response:
+    return JSONResponse({"revision": _studio(request).revision()})
+
+
 async def pose(request: Request) -> Response:
     try:
         x, y = float(request.query_params["x"]), float(request.query_params["y"])
@@ -319,6 +333,7 @@ ROUTES = [
     Route("/", index),
     Route("/api/config", config),
     Route("/api/lesson", lesson),
+    Route("/api/revision", revision),
     Route("/api/pose", pose),
     Route("/api/speech", speak),
     Route("/api/recordings", recordings, methods=["POST"]),

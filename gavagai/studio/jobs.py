@@ -138,7 +138,7 @@ def trigger_of(learner, contexts: np.ndarray, names: list[str], g: int) -> dict:
     held at the demonstrations' mean. A channel's score is the share of the group's
     demonstrations it selects ``g`` for, minus the share of the others it selects
     ``g`` for: 1 when that channel alone tells the group apart. ``channels`` lists
-    those scoring at least 0.5, best first (a silent task with a gesture has two).
+    those scoring at least 0.75, best first (a silent task with a gesture has two).
     """
     labels = learner.labels_
     inside = labels == g
@@ -150,7 +150,7 @@ def trigger_of(learner, contexts: np.ndarray, names: list[str], g: int) -> dict:
         hit = learner.select(X) == g
         others = hit[~inside].mean() if (~inside).any() else 0.0
         scores[ch] = round(float(hit[inside].mean() - others), 3)
-    channels = sorted((c for c in scores if scores[c] >= 0.5), key=lambda c: -scores[c])
+    channels = sorted((c for c in scores if scores[c] >= 0.75), key=lambda c: -scores[c])
     return {"channels": channels, "scores": scores}
 
 

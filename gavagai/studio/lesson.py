@@ -63,6 +63,8 @@ class Lesson:
         #: Bumped on every change of the demonstrations: a learned model knows which
         #: lesson it learned (test contexts do not change it).
         self.version = 0
+        #: Bumped on every write: a page polls it to see another tab's changes.
+        self.revision = 0
         self.records: list[dict] = []
         self._open()
 
@@ -124,6 +126,7 @@ class Lesson:
             "records": self.records,
         }
         write_text_atomic(self.folder / "manifest.json", json.dumps(manifest, indent=1))
+        self.revision += 1
 
     def add(self, ep: Episode, studio: dict) -> dict:
         """Store ``ep`` (its id is set here) with the studio's notes; return its record.

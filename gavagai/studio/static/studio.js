@@ -357,6 +357,14 @@ async function refresh() {
   renderLesson();
   draw();
 }
+// Another tab (or a browser elsewhere) may change the lesson: poll its revision.
+async function poll() {
+  try {
+    const r = await api("GET", "/api/revision");
+    if (JSON.stringify(r.revision) !== JSON.stringify(S.lesson.revision) && !drag) await refresh();
+  } catch (err) { /* the server may be restarting: try again later */ }
+  setTimeout(poll, 1500);
+}
 
 // ----------------------------------------------------------------- speech
 $("say").addEventListener("click", () => {
@@ -459,6 +467,7 @@ $("pad-clear").addEventListener("click", () => { S.pad = []; drawPad(); });
 $("learn-button").addEventListener("click", async () => {
   $("learn-button").disabled = true;
   $("learn-status").textContent = "starting";
+  status("Learning from the lesson's demonstrations...");
   try {
     const job = await api("POST", "/api/learn");
     await pollJob(job.job, $("learn-progress"), $("learn-status"));
@@ -474,6 +483,7 @@ $("learn-button").addEventListener("click", async () => {
 });
 $("go").addEventListener("click", async () => {
   $("go").disabled = true;
+  status("Testing: selecting a group and reproducing it on the body...");
   try {
     const body = { ...context(), learner: $("test-learner").value };
     const job = await api("POST", "/api/tests", body);
@@ -487,6 +497,7 @@ $("go").addEventListener("click", async () => {
     video.hidden = false;
     video.play().catch(() => {});
     $("test-status").textContent = `${r.test}: group ${r.group} (framing ${r.framing}, demos ${r.members.join(", ")})` + (r.failure ? `; the body stopped: ${r.failure}` : "");
+    status(`Tested ${r.test}: the ${r.learner} learner chose group ${r.group} (${r.framing} framing); green: the reproduced hand.`, "ok");
     $("test-status").dataset.group = r.group;
     await refresh();
   } catch (err) {
@@ -509,6 +520,7 @@ async function init() {
   await refresh();
   drawPad();
   status("Arrange the context, then demonstrate.");
+  setTimeout(poll, 1500);
   document.body.dataset.ready = "1";
 }
 init().catch((err) => status(`cannot start: ${err.message}`, "error"));
