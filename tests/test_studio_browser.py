@@ -149,71 +149,83 @@ def group_tasks(learned: dict, records: list[dict], learner: str = "default") ->
     }
 
 
+WORDS = {"circle": "flower", "square": "point", "triangle": None}
+
+
+async def teach_two_words(page, other_tab, places, out: dict) -> None:
+    """Three rounds of "flower" -> circle and "point" -> square; mid-lesson, a second
+    tab must show the same lesson and a reload must lose nothing."""
+    plan = [(task, place) for place in places for task in ("circle", "square")]
+    for n, (task, (obj, start)) in enumerate(plan):
+        msg = await demonstrate(page, task, WORDS[task], obj, start)
+        assert msg.startswith("Stored"), msg
+        if n == 2:
+            await shot(page, "01_teaching")
+            await other_tab.wait_for_function(
+                "() => document.querySelectorAll('#demo-list li').length === 3"
+            )
+            out["other_tab"] = await other_tab.locator("#demo-list li").all_inner_texts()
+            await other_tab.close()
+            out["this_tab"] = await page.locator("#demo-list li").all_inner_texts()
+            await page.reload()
+            await page.wait_for_selector("body[data-ready='1']")
+            out["after_reload"] = await page.locator("#demo-list li").count()
+    out["learned2"] = await learn(page)
+    out["records2"] = await state(page, "lesson.records")
+    await shot(page, "02_groups")
+
+
+async def run_two_tests(page, out: dict) -> None:
+    out["tests2"] = []
+    for task, obj, start in (
+        ("circle", (0.4, 1.3), (0.1, -1.35)),
+        ("square", (-0.5, 1.6), (-0.1, -1.4)),
+    ):
+        await arrange(page, obj, start)
+        await set_word(page, WORDS[task])
+        await page.check("#gesture-none")
+        await page.fill("#label", task)
+        out["tests2"].append((task, obj, start, await go(page)))
+    await shot(page, "03_test_video")
+
+
+async def teach_and_test_gesture(page, places, rng, out: dict) -> None:
+    """The third task: silence and a "Z" drawn on the pad -> a triangle."""
+    for obj, start in places:
+        msg = await demonstrate(page, "triangle", None, obj, start, rng)
+        assert msg.startswith("Stored"), msg
+    await page.click("#go")  # the model no longer matches the lesson
+    await page.wait_for_function("() => document.getElementById('status').className === 'error'")
+    out["stale"] = await page.inner_text("#status")
+    out["learned3"] = await learn(page)
+    out["records3"] = await state(page, "lesson.records")
+    obj, start = (0.2, 1.6), (0.0, -1.3)
+    await arrange(page, obj, start)
+    await draw_gesture(page, z_gesture(rng))
+    await page.fill("#label", "triangle")
+    out["test3"] = ("triangle", obj, start, await go(page))
+    await shot(page, "04_gesture_test")
+
+
 async def teach(tmp_path) -> dict:
+    """The whole lesson in one browser, then a server restart on the same folder."""
     from playwright.async_api import async_playwright
 
     rng = np.random.default_rng(12)
+    places = arrangements(rng)
     out: dict = {"folder": tmp_path / "lesson"}
     server = Server(out["folder"]).start()
     async with async_playwright() as p:
         browser = await launch(p)
         page = await open_page(browser, server.url)
-        other_tab = await open_page(browser, server.url)
-        words = {"circle": "flower", "square": "point", "triangle": None}
-        places = arrangements(rng)
-        plan = [(task, place) for place in places for task in ("circle", "square")]
-        for n, (task, (obj, start)) in enumerate(plan):
-            msg = await demonstrate(page, task, words[task], obj, start)
-            assert msg.startswith("Stored"), msg
-            if n == 2:
-                await shot(page, "01_teaching")
-                await other_tab.wait_for_function(  # a second tab follows the lesson
-                    "() => document.querySelectorAll('#demo-list li').length === 3"
-                )
-                out["other_tab"] = await other_tab.locator("#demo-list li").all_inner_texts()
-                await other_tab.close()
-                out["this_tab"] = await page.locator("#demo-list li").all_inner_texts()
-                await page.reload()  # mid-lesson: nothing lost
-                await page.wait_for_selector("body[data-ready='1']")
-                out["after_reload"] = await page.locator("#demo-list li").count()
-        out["learned2"] = await learn(page)
-        out["records2"] = await state(page, "lesson.records")
-        await shot(page, "02_groups")
-        out["tests2"] = []
-        for task, obj, start in (
-            ("circle", (0.4, 1.3), (0.1, -1.35)),
-            ("square", (-0.5, 1.6), (-0.1, -1.4)),
-        ):
-            await arrange(page, obj, start)
-            await set_word(page, words[task])
-            await page.check("#gesture-none")
-            await page.fill("#label", task)
-            out["tests2"].append((task, obj, start, await go(page)))
-        await shot(page, "03_test_video")
-        for obj, start in places:  # the third task: silence and a gesture drawn on the pad
-            msg = await demonstrate(page, "triangle", None, obj, start, rng)
-            assert msg.startswith("Stored"), msg
-        await page.click("#go")  # the model no longer matches the lesson
-        await page.wait_for_function(
-            "() => document.getElementById('status').className === 'error'"
-        )
-        out["stale"] = await page.inner_text("#status")
-        out["learned3"] = await learn(page)
-        out["records3"] = await state(page, "lesson.records")
-        obj, start = (0.2, 1.6), (0.0, -1.3)
-        await arrange(page, obj, start)
-        await draw_gesture(page, z_gesture(rng))
-        await page.fill("#label", "triangle")
-        out["test3"] = ("triangle", obj, start, await go(page))
-        await shot(page, "04_gesture_test")
-        ids = [r["id"] for r in await state(page, "lesson.records")]
+        await teach_two_words(page, await open_page(browser, server.url), places, out)
+        await run_two_tests(page, out)
+        await teach_and_test_gesture(page, places, rng, out)
+        out["ids_before"] = [r["id"] for r in await state(page, "lesson.records")]
         server.stop()
-        server = Server(out["folder"]).start()  # a restart on the same folder
+        server = Server(out["folder"]).start()
         page = await open_page(browser, server.url)
-        out["ids_before"], out["ids_after"] = (
-            ids,
-            [r["id"] for r in await state(page, "lesson.records")],
-        )
+        out["ids_after"] = [r["id"] for r in await state(page, "lesson.records")]
         out["list_after"] = await page.locator("#demo-list li").count()
         await shot(page, "05_after_restart")
         await browser.close()

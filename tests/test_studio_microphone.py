@@ -62,40 +62,49 @@ async def record(page) -> dict:
     return await state(page, "recording")
 
 
+async def teach_words(p, server, tmp_path, out: dict) -> None:
+    """Each word in its own browser (the fake device plays one file), three rounds."""
+    places = arrangements(np.random.default_rng(5))
+    for task, word in WORDS.items():
+        browser = await launch(p, spoken_wav(tmp_path, word))
+        page = await open_page(browser, server.url)
+        for obj, start in places:
+            await arrange(page, obj, start)
+            out["recordings"].append(await record(page))
+            await page.fill("#label", task)
+            t, xy = hand_path(task, start, obj)
+            msg = await draw_demo(page, t, xy)
+            assert msg.startswith("Stored"), msg
+        if task == "square":
+            out["learned"] = await learn(page)
+            out["records"] = await state(page, "lesson.records")
+            await shot(page, "06_microphone_groups")
+        await browser.close()
+
+
+async def say_and_test(p, server, tmp_path, out: dict) -> None:
+    for task, obj, start in (
+        ("circle", (0.3, 1.4), (0.1, -1.35)),
+        ("square", (-0.4, 1.7), (0.0, -1.4)),
+    ):
+        browser = await launch(p, spoken_wav(tmp_path, WORDS[task]))
+        page = await open_page(browser, server.url)
+        await arrange(page, obj, start)
+        await record(page)
+        await page.fill("#label", task)
+        out["tests"].append((task, obj, start, await go(page)))
+        await shot(page, f"07_microphone_test_{task}")
+        await browser.close()
+
+
 async def teach(tmp_path) -> dict:
     from playwright.async_api import async_playwright
 
     out: dict = {"recordings": [], "tests": []}
-    places = arrangements(np.random.default_rng(5))
     server = Server(tmp_path / "lesson").start()
     async with async_playwright() as p:
-        for task, word in WORDS.items():
-            browser = await launch(p, spoken_wav(tmp_path, word))
-            page = await open_page(browser, server.url)
-            for obj, start in places:
-                await arrange(page, obj, start)
-                out["recordings"].append(await record(page))
-                await page.fill("#label", task)
-                t, xy = hand_path(task, start, obj)
-                msg = await draw_demo(page, t, xy)
-                assert msg.startswith("Stored"), msg
-            if task == "square":
-                out["learned"] = await learn(page)
-                out["records"] = await state(page, "lesson.records")
-                await shot(page, "06_microphone_groups")
-            await browser.close()
-        for task, obj, start in (
-            ("circle", (0.3, 1.4), (0.1, -1.35)),
-            ("square", (-0.4, 1.7), (0.0, -1.4)),
-        ):
-            browser = await launch(p, spoken_wav(tmp_path, WORDS[task]))
-            page = await open_page(browser, server.url)
-            await arrange(page, obj, start)
-            await record(page)
-            await page.fill("#label", task)
-            out["tests"].append((task, obj, start, await go(page)))
-            await shot(page, f"07_microphone_test_{task}")
-            await browser.close()
+        await teach_words(p, server, tmp_path, out)
+        await say_and_test(p, server, tmp_path, out)
     server.stop()
     return out
 
