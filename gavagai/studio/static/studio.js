@@ -341,9 +341,9 @@ function renderGroups(learned) {
       div.className = "group";
       div.dataset.learner = name;
       div.dataset.framing = g.framing || "";
-      const trig = g.trigger && g.trigger.channels.length ? g.trigger.channels.join(" + ") : "unclear";
+      const trig = g.trigger && g.trigger.channels.length ? `triggered by ${g.trigger.channels.join(" + ")}` : "no one part of the context triggers it";
       div.innerHTML = "<h4></h4><div></div>";
-      div.firstChild.textContent = g.group < 0 ? "not grouped" : `group ${g.group}: framing ${g.framing}, triggered by ${trig}`;
+      div.firstChild.textContent = g.group < 0 ? "not grouped" : `group ${g.group}: framing ${g.framing}, ${trig}`;
       div.lastChild.textContent = g.members.map((id) => {
         const rec = S.lesson.records.find((r) => r.id === id);
         return rec ? `${id} [${rec.task}]` : id;
