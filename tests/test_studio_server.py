@@ -266,9 +266,16 @@ def test_reopening_removes_files_no_record_names(tmp_path):
         (["--port", "70000"], "--port: 70000 is not a TCP port"),
         (["--data", "README.md"], "not a folder"),
         (["--data", "docs"], "holds files but no manifest.json"),
+        (["--port", "PORT_IN_USE"], "cannot listen on 127.0.0.1:"),
     ],
 )
 def test_bad_flags_are_one_line_and_exit_2(flags, words):
+    import socket
+
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    flags = [str(busy.getsockname()[1]) if f == "PORT_IN_USE" else f for f in flags]
     proc = subprocess.run(
         [sys.executable, "-m", "gavagai.cli", "studio", *flags],
         cwd=ROOT,
@@ -277,6 +284,7 @@ def test_bad_flags_are_one_line_and_exit_2(flags, words):
         timeout=120,
         check=False,
     )
+    busy.close()
     assert proc.returncode == 2 and words in proc.stderr and len(proc.stderr.splitlines()) == 1
 
 

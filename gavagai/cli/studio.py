@@ -46,6 +46,17 @@ def _check(args) -> None:
             raise InputError(None, "--host", f"{args.host!r} is not an IP address") from None
     if not 0 <= args.port <= 65535:
         raise InputError(None, "--port", f"{args.port} is not a TCP port (0-65535)")
+    import socket
+
+    family = socket.AF_INET6 if ":" in args.host else socket.AF_INET
+    with socket.socket(family) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn: TIME_WAIT is fine
+        try:
+            s.bind((args.host, args.port))
+        except OSError as exc:
+            raise InputError(
+                None, "--port", f"cannot listen on {args.host}:{args.port} ({exc.strerror})"
+            ) from None
 
 
 def cmd_studio(args: argparse.Namespace) -> int:
