@@ -1,0 +1,216 @@
+"""A whole run, stage by stage: where ``gavagai run`` spends its time and memory.
+
+Runs each spec end to end (without video, and with it given ``--video``) in a fresh
+process and prints one JSON line per stage: seconds and share of the run. The stages
+are the report's own ``timing_s`` fields (learning and reproduction per learner),
+split further where the report lumps them: the teacher's episodes, the body's
+replays, the speech and gesture episodes, the report, the figures, the videos and
+the dataset. A last line per run gives the wall time and the peak resident memory
+of the run's process (and of its worker processes, if any).
+
+With ``--against DIR`` (another checkout of gavagai, e.g. the main branch) the same
+runs are made with that tree first, in the same session, and every line carries
+the ratio to it: the machine is shared, so compare ratios, not seconds.
+
+``--video-memory`` measures instead the peak resident memory of making one 500-frame
+video (640x480), in this tree and the baseline's.
+
+Run: ``python benchmarks/bench_pipeline.py [--specs a.toml b.toml] [--video]
+[--against /work/main] [--repeat 2] [--video-memory]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SPECS = ("experiments/exp2_beyond.toml", "experiments/exp1.toml")
+
+
+def _timed(timing: dict, key: str, fn):
+    """``fn`` wrapped so that its wall time adds up under ``timing[key]``."""
+
+    def wrapper(*args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            timing[key] = timing.get(key, 0.0) + time.perf_counter() - t
+
+    return wrapper
+
+
+def _instrument(timing: dict) -> None:
+    """Time the sub-stages that the report's ``timing_s`` does not separate."""
+    from gavagai import experiment
+    from gavagai.evaluation import report
+    from gavagai.teacher import dataset, demos
+
+    demos.make_episodes = _timed(timing, "teacher", demos.make_episodes)
+    for name, key in (
+        ("perceive_demonstrations", "replay"),
+        ("speech_episode", "speech_episode"),
+        ("gesture_prototype_episode", "gesture_episode"),
+    ):
+        setattr(experiment, name, _timed(timing, key, getattr(experiment, name)))
+    dataset.save_dataset = _timed(timing, "dataset", dataset.save_dataset)
+    for name, key in (
+        ("build_report", "report"),
+        ("write_report", "report"),
+        ("write_figures", "figures"),
+        ("write_videos", "videos"),
+    ):
+        setattr(report, name, _timed(timing, key, getattr(report, name)))
+
+
+def child(spec_path: str, video: bool) -> None:
+    """One run in this process; prints one JSON object with its stages."""
+    import gavagai  # first: selects the GL backend before mujoco loads
+    from gavagai.experiment import run_experiment
+    from gavagai.teacher.spec import load_spec
+
+    timing: dict[str, float] = {}
+    _instrument(timing)
+    spec = load_spec(Path(spec_path))
+    with tempfile.TemporaryDirectory(prefix="bench_pipeline.") as tmp:
+        t = time.perf_counter()
+        report = run_experiment(spec, Path(tmp) / "out", video=video, show_progress=False)
+        wall = time.perf_counter() - t
+    stages = {k: v for k, v in report["timing_s"].items() if "." in k}  # per learner
+    stages.update({k: round(v, 3) for k, v in timing.items()})
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    rss_children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    print(
+        json.dumps(
+            {
+                "wall_s": round(wall, 3),
+                "stages": stages,
+                "report_timing_s": report["timing_s"],
+                "peak_rss_mib": round(rss, 1),
+                "peak_rss_workers_mib": round(rss_children, 1),
+                "gavagai": gavagai.__file__,
+            }
+        )
+    )
+
+
+def video_child(seconds: float, width: int, height: int, fps: int) -> None:
+    """Peak resident memory of making one long video (a replayed circle) in this process."""
+    import numpy as np
+
+    import gavagai  # first: selects the GL backend before mujoco loads
+    from gavagai.body.render import VideoSettings, render_video
+    from gavagai.body.run import replay
+
+    t = np.linspace(0, seconds, int(seconds * 100) + 1)
+    xy = np.c_[0.8 * np.cos(np.pi * t / 3), 0.5 + 0.8 * np.sin(np.pi * t / 3)]
+    run = replay(t, xy, [1.5, 1.5])
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    with tempfile.TemporaryDirectory(prefix="bench_pipeline.") as tmp:
+        wall = time.perf_counter()
+        render_video(run, Path(tmp) / "v.mp4", VideoSettings(width, height, fps), ghosts=[xy])
+        wall = time.perf_counter() - wall
+    row = {
+        "stage": "video_memory",
+        "frames": round(run.duration * fps),
+        "size": f"{width}x{height}",
+    }
+    row["wall_s"] = round(wall, 2)
+    row["rss_before_video_mib"] = round(before)
+    row["peak_rss_mib"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+    row["encoder_peak_rss_mib"] = round(
+        resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    )
+    print(json.dumps({**row, "gavagai": gavagai.__file__}))
+
+
+def _video_memory(trees: list[Path], seconds: float = 20.0) -> None:
+    for tree in trees:
+        env = {**os.environ, "PYTHONPATH": str(tree)}
+        cmd = [sys.executable, __file__, "--video-child", str(seconds)]
+        out = subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True, text=True)
+        row = json.loads(out.stdout.strip().splitlines()[-1])
+        print(json.dumps({"tree": "this" if tree == ROOT else "baseline", **row}), flush=True)
+
+
+def _run_child(tree: Path, spec: str, video: bool) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    cmd = [sys.executable, __file__, "--child", spec] + (["--video"] if video else [])
+    out = subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _lines(result: dict, base: dict | None, spec: str, video: bool, tree: str) -> list[dict]:
+    total = result["wall_s"]
+    rows = []
+    for stage, s in sorted(result["stages"].items(), key=lambda kv: -kv[1]):
+        row = {"spec": spec, "video": video, "tree": tree, "stage": stage, "s": round(s, 3)}
+        row["share"] = round(s / total, 3)
+        if base is not None and base["stages"].get(stage):
+            row["ratio_to_baseline"] = round(s / base["stages"][stage], 3)
+        rows.append(row)
+    row = {"spec": spec, "video": video, "tree": tree, "stage": "run", "s": total}
+    row["peak_rss_mib"] = result["peak_rss_mib"]
+    row["peak_rss_workers_mib"] = result["peak_rss_workers_mib"]
+    if base is not None:
+        row["ratio_to_baseline"] = round(total / base["wall_s"], 3)
+        row["peak_rss_ratio"] = round(result["peak_rss_mib"] / base["peak_rss_mib"], 3)
+    rows.append(row)
+    return rows
+
+
+def _best(runs: list[dict]) -> dict:
+    """The fastest of repeated runs (the one least disturbed by other load)."""
+    return min(runs, key=lambda r: r["wall_s"])
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--child", help=argparse.SUPPRESS)
+    p.add_argument("--specs", nargs="+", default=list(SPECS))
+    p.add_argument("--video", action="store_true", help="also run each spec with videos")
+    p.add_argument("--against", type=Path, help="a baseline checkout, run first")
+    p.add_argument("--repeat", type=int, default=1, help="runs per tree; the fastest is kept")
+    p.add_argument(
+        "--video-memory",
+        action="store_true",
+        help="only: peak memory of one 20 s video at 640x480, 25 fps (500 frames)",
+    )
+    p.add_argument("--video-child", type=float, help=argparse.SUPPRESS)
+    args = p.parse_args()
+    if args.child:
+        child(args.child, args.video)
+        return
+    if args.video_child:
+        video_child(args.video_child, 640, 480, 25)
+        return
+    trees = ([args.against] if args.against else []) + [ROOT]
+    if args.video_memory:
+        _video_memory(trees)
+        return
+    for tree in trees:
+        _run_child(tree, args.specs[0], False)  # warm numba's caches; not measured
+    for spec in args.specs:
+        for video in (False, True) if args.video else (False,):
+            runs: dict[Path, list[dict]] = {tree: [] for tree in trees}
+            for _ in range(args.repeat):  # interleaved, so that both see the same load
+                for tree in trees:
+                    runs[tree].append(_run_child(tree, spec, video))
+            base = _best(runs[args.against]) if args.against else None
+            if base is not None:
+                for row in _lines(base, None, spec, video, "baseline"):
+                    print(json.dumps(row), flush=True)
+            for row in _lines(_best(runs[ROOT]), base, spec, video, "this"):
+                print(json.dumps(row), flush=True)
+
+
+if __name__ == "__main__":
+    main()
