@@ -154,6 +154,38 @@ def _new_figure(width_in: float, height_in: float) -> Figure:
     return fig
 
 
+def _grid_figure(
+    width_in: float, height_in: float, n_rows: int, n_cols: int, margins: tuple, gaps: tuple
+) -> Figure:
+    """A figure for a grid of like panels, laid out by fixed margins (inches).
+
+    ``margins`` are (left, right, top, bottom), ``gaps`` (between columns, between
+    rows). Constrained layout measured every tick label of every panel twice and
+    took a third of the time of the large grids; their panels are alike, so fixed
+    margins sized for their labels give the same picture for nothing.
+    """
+    fig = Figure(figsize=(width_in, height_in))
+    FigureCanvasAgg(fig)
+    left, right, top, bottom = margins
+    cell_w = (width_in - left - right - gaps[0] * (n_cols - 1)) / n_cols
+    cell_h = (height_in - top - bottom - gaps[1] * (n_rows - 1)) / n_rows
+    fig.subplots_adjust(
+        left=left / width_in,
+        right=1 - right / width_in,
+        top=1 - top / height_in,
+        bottom=bottom / height_in,
+        wspace=gaps[0] / cell_w,
+        hspace=gaps[1] / cell_h,
+    )
+    return fig
+
+
+def _suptitle(fig: Figure, text: str, **kwargs) -> None:
+    """The figure title, a fixed distance below the top edge (fixed-margin figures)."""
+    height = fig.get_size_inches()[1]
+    fig.suptitle(text, y=1 - 0.08 / height, va="top", **kwargs)
+
+
 def _check_png_path(path, source: str) -> Path:
     path = Path(path)
     if path.suffix.lower() != ".png":
@@ -164,6 +196,13 @@ def _check_png_path(path, source: str) -> Path:
 def _save(fig: Figure, path: Path, dpi: float) -> Path:
     """Write ``fig`` to ``path`` atomically: a temporary file beside it, then ``os.replace``."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    # Lay out once, at the saving dpi, then save without a layout engine:
+    # ``savefig`` would otherwise draw the whole figure once more (without
+    # rendering) only to run the layout. Same positions, so the same bytes.
+    fig.set_dpi(dpi)
+    if fig.get_layout_engine() is not None:
+        fig.get_layout_engine().execute(fig)
+        fig.set_layout_engine("none")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -408,7 +447,7 @@ def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
         sub = "each group in every framing; ★ = framing chosen for the group; ● = start"
         if empty:
             sub += f"; empty groups not shown: {', '.join(str(g) for g in empty)}"
-        fig.suptitle(f"{head}\n{sub}", fontsize=11)
+        _suptitle(fig, f"{head}\n{sub}", fontsize=11)
         return _save(fig, path, dpi)
 
 
@@ -444,7 +483,14 @@ def _check_grouping(src, framed, labels, group_framings, group_names):
 def _group_grid(n_rows: int, framing_names: list[str], contexts):
     """The figure and its axes: one row per group, framings then context columns."""
     n_cols = len(framing_names) + len(contexts)
-    fig = _new_figure(_PANEL_IN * n_cols + 0.6, _PANEL_IN * n_rows + 0.7)
+    fig = _grid_figure(
+        _PANEL_IN * n_cols + 0.6,
+        _PANEL_IN * n_rows + 0.7,
+        n_rows,
+        n_cols,
+        margins=(0.85, 0.3, 0.95, 0.5),
+        gaps=(0.5, 0.6),
+    )
     axes = np.empty((n_rows, n_cols), dtype=object)
     for r in range(n_rows):
         for c in range(n_cols):
@@ -458,11 +504,17 @@ def _group_grid(n_rows: int, framing_names: list[str], contexts):
 
 def _framing_panel(ax, paths, colour, lims, name: str, chosen: bool, bottom: bool) -> None:
     """One group's demonstrations in one framing; the chosen framing starred and framed."""
-    for shade, p in zip(_shades(colour, len(paths)), paths, strict=True):
-        if len(p) == 0:
-            continue
-        ax.plot(p[:, 0], p[:, 1], color=shade, lw=1.2)
-        ax.plot(p[0, 0], p[0, 1], "o", color=shade, ms=3.5, mec="k", mew=0.4)
+    # One collection for the paths and one for their starts: a Line2D per
+    # demonstration made this panel's drawing cost grow with the group's size.
+    shown = [(shade, p) for shade, p in zip(_shades(colour, len(paths)), paths, strict=True)]
+    shown = [(shade, p) for shade, p in shown if len(p)]
+    if shown:
+        shades = [shade for shade, _ in shown]
+        ax.add_collection(
+            LineCollection([p for _, p in shown], colors=shades, linewidths=1.2), autolim=False
+        )
+        starts = np.array([p[0] for _, p in shown])
+        ax.scatter(*starts.T, s=3.5**2, color=shades, edgecolors="k", linewidths=0.4, zorder=3)
     ax.set_xlim(lims[0])
     ax.set_ylim(lims[1])
     ax.set_aspect("equal", adjustable="box")
@@ -777,7 +829,11 @@ def reproductions(
     time_cmap = mpl.colormaps["viridis"]
 
     with _style():
-        fig = _new_figure(panel_w * n_cols + 1.6, panel_h * n_rows + 1.3)
+        width, height = panel_w * n_cols + 1.6, panel_h * n_rows + 1.3
+        left = 0.55 + 0.075 * max(len(f"task {t}") for t in task_order)  # bold row labels
+        fig = _grid_figure(
+            width, height, n_rows, n_cols, margins=(left, 1.0, 0.75, 0.85), gaps=(0.35, 0.55)
+        )
         axes = np.array(
             [
                 [fig.add_subplot(n_rows, n_cols, r * n_cols + c + 1) for c in range(n_cols)]
@@ -803,9 +859,7 @@ def reproductions(
                     _reproduction_panel(ax, tests[col], time_cmap, time_norm)
         fig.colorbar(
             ScalarMappable(norm=time_norm, cmap=time_cmap),
-            ax=axes.ravel().tolist(),
-            shrink=0.5,
-            pad=0.01,
+            cax=fig.add_axes((1 - 0.8 / width, 0.25, 0.14 / width, 0.5)),
             label="time (start → end)",
         )
         handles = [
@@ -824,8 +878,14 @@ def reproductions(
             ),
             Line2D([], [], ls="--", color="0.6", label="figure asked for"),
         ]
-        fig.legend(handles=handles, loc="outside lower center", ncols=4, frameon=False)
-        fig.suptitle(title or "Reproductions in the test phase (robot frame)")
+        fig.legend(
+            handles=handles,
+            loc="lower center",
+            bbox_to_anchor=(0.5, 0.04 / height),
+            ncols=4,
+            frameon=False,
+        )
+        _suptitle(fig, title or "Reproductions in the test phase (robot frame)")
         return _save(fig, path, dpi)
 
 
@@ -897,6 +957,34 @@ def gesture_projection(
     return _projection(path, gestures, labels, title, "gesture", dpi)
 
 
+def _strips(ax, pos, values, labels, cats, colours) -> None:
+    """One strip panel: a faint band per label, the tasks' dots, the tests' crosses.
+
+    Two scatters per panel whatever the number of labels (points sorted by label,
+    so they stack as one scatter per label would), the bands one collection.
+    """
+    bands = [[(ci, 0.0), (ci, 1.0)] for ci in range(len(cats))]
+    ax.add_collection(
+        LineCollection(
+            bands, colors="0.93", linewidths=6, zorder=0, transform=ax.get_xaxis_transform()
+        ),
+        autolim=False,
+    )
+    for is_test in (False, True):
+        sel = np.flatnonzero((labels == "test") == is_test)
+        if not len(sel):
+            continue
+        sel = sel[np.argsort([cats.index(v) for v in labels[sel]], kind="stable")]
+        style = {"marker": "x", "linewidths": 0.9} if is_test else {"edgecolors": "k"}
+        ax.scatter(
+            pos[sel],
+            values[sel],
+            s=14,
+            color=[colours[v] for v in labels[sel]],
+            **({"linewidths": 0.3} | style),
+        )
+
+
 def context_channels(
     path: str | os.PathLike,
     contexts: np.ndarray,
@@ -940,23 +1028,20 @@ def context_channels(
     n_cols = min(n_dims, 6)
     n_rows = -(-n_dims // n_cols)
     panel_w = float(np.clip(0.32 * len(cats) + 1.0, 1.9, 3.2))
+    rotated = len(cats) > 5
+    ticks_in = 0.14 + 0.04 * max(map(len, cats)) if rotated else 0.25  # tick labels' depth
     with _style():
-        fig = _new_figure(panel_w * n_cols + 0.4, 2.1 * n_rows + 0.9)
+        fig = _grid_figure(
+            panel_w * n_cols + 0.4,
+            2.1 * n_rows + 0.9,
+            n_rows,
+            n_cols,
+            margins=(0.55, 0.12, 0.8, ticks_in + 0.05),
+            gaps=(0.55, ticks_in + 0.3),
+        )
         for j in range(n_dims):
             ax = fig.add_subplot(n_rows, n_cols, j + 1)
-            for ci, lab in enumerate(cats):
-                sel = labels == lab
-                marker = "x" if lab == "test" else "o"
-                ax.scatter(
-                    pos[sel],
-                    x[sel, j],
-                    s=14,
-                    marker=marker,
-                    color=colours[lab],
-                    linewidths=0.9 if lab == "test" else 0.3,
-                    edgecolors=None if lab == "test" else "k",
-                )
-                ax.axvline(ci, color="0.93", lw=6, zorder=0)
+            _strips(ax, pos, x[:, j], labels, cats, colours)
             eta = _eta_squared(x[tasks, j], labels[tasks])
             eta_s = "–" if not np.isfinite(eta) else f"{eta:.2f}"
             ax.set_title(
@@ -964,12 +1049,13 @@ def context_channels(
                 fontweight="bold" if np.isfinite(eta) and eta >= 0.5 else "normal",
             )
             ax.set_xticks(np.arange(len(cats)))
-            ax.set_xticklabels(cats, rotation=45 if len(cats) > 5 else 0, fontsize=7)
+            ax.set_xticklabels(cats, rotation=45 if rotated else 0, fontsize=7)
             for tick, lab in zip(ax.get_xticklabels(), cats, strict=True):
                 tick.set_color(colours[lab])
             ax.set_xlim(-0.6, len(cats) - 0.4)
         head = title or "Context dimensions by task"
-        fig.suptitle(
+        _suptitle(
+            fig,
             f"{head}\nη²: share of a dimension's variance explained by the task (bold: ≥ 0.5)",
             fontsize=11,
         )
