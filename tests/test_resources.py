@@ -47,10 +47,36 @@ def test_values_at_the_caps_load(tmp_path):
     )
     spec = load_spec(write(tmp_path, text))
     assert spec.tasks[0].response.laps == 20
-    with pytest.raises(InputError, match="GiB") as err:  # but no video of that in memory
+    # Frames are streamed to the encoder: a 60 s video at full HD and 60 fps (22 GB
+    # of frames, refused while they were all held) is made in bounded memory.
+    assert resources._body_seconds(spec)[0] > 60
+    resources.check_video_memory(spec)
+    assert resources.video_workers(spec.video) == 3
+
+
+def test_video_memory_depends_on_frame_size_not_length():
+    small, large = resources.video_bytes(480, 480), resources.video_bytes(1920, 1920)
+    assert small < large < resources.MAX_VIDEO_BYTES  # within the caps one video fits
+    big = dataclasses.replace(
+        load_spec(ROOT / "experiments" / "exp1.toml").video, width=1920, height=1920
+    )
+    assert resources.video_workers(big) < resources.video_workers(
+        dataclasses.replace(big, width=480, height=480)
+    )
+
+
+def test_a_video_larger_than_the_memory_cap_is_refused(monkeypatch, tmp_path):
+    monkeypatch.setattr(resources, "MAX_VIDEO_BYTES", resources.video_bytes(640, 480))
+    spec = load_spec(
+        write(
+            tmp_path,
+            BASE.replace('name = "t"\n', 'name = "t"\nvideo = { width = 1280, height = 720 }\n'),
+        )
+    )
+    with pytest.raises(InputError, match="GiB") as err:
         resources.check_video_memory(spec)
     assert err.value.field == "video"
-    resources.check_video_memory(load_spec(write(tmp_path, BASE)))
+    assert resources.video_workers(spec.video) == 1
 
 
 def test_demo_duration_estimate_bounds_the_teachers_paths():

@@ -5,15 +5,18 @@ imported). Frames are rendered from the recorded joint trajectory after the
 run, so rendering never slows or perturbs the simulation. The hand's path is
 drawn into the 3-D scene as a polyline (line geoms: capsules cost the software
 rasteriser half the frame rate); other paths (the demonstration,
-a nominal figure) can be drawn beside it as ghosts.
+a nominal figure) can be drawn beside it as ghosts. Frames are streamed to the
+encoder as they are rendered (:func:`iter_frames`, :func:`write_video`), so a
+video of any length needs the memory of one frame.
 """
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -104,14 +107,21 @@ def frame_times(duration: float, fps: int) -> np.ndarray:
     return np.arange(round(duration * fps)) / fps
 
 
-def render_frames(
+def iter_frames(
     run: BodyRun,
     settings: VideoSettings = VideoSettings(),
     *,
     ghosts: Sequence[np.ndarray] = (),
     title: str | None = None,
-) -> np.ndarray:
-    """RGB frames (n, h, w, 3) of ``run``; ``ghosts`` are paths (paper units) drawn faint."""
+) -> Iterator[np.ndarray]:
+    """RGB frames (h, w, 3) of ``run``, one at a time; ``ghosts`` are paths (paper
+    units) drawn faint.
+
+    Lazy, so that a video is encoded while it is rendered and its memory is one
+    frame, not the whole video (a 60 s reproduction at 1920x1080 and 60 fps would
+    be 22 GB of frames). The renderer is released when the iterator is exhausted
+    or closed.
+    """
     model = mujoco.MjModel.from_xml_string(model_xml())
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, settings.width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, settings.height)
@@ -122,7 +132,6 @@ def render_frames(
     hand_m = units.to_metres(run.hand_fine)
     trail_idx = _decimate_index(hand_m, step)
     line_px = max(1.5, settings.height / 200)  # line geoms are sized in pixels
-    frames = []
     try:
         for t in frame_times(run.duration, settings.fps):
             i = min(int(np.searchsorted(run.physics_time, t)), len(run.physics_time) - 1)
@@ -138,10 +147,24 @@ def render_frames(
             img = renderer.render()
             if title:
                 _caption(img, f"{title}   t={t:4.1f}s")
-            frames.append(img)
+            yield img
     finally:
         renderer.close()
-    return np.asarray(frames)
+
+
+def render_frames(
+    run: BodyRun,
+    settings: VideoSettings = VideoSettings(),
+    *,
+    ghosts: Sequence[np.ndarray] = (),
+    title: str | None = None,
+) -> np.ndarray:
+    """All frames of :func:`iter_frames` in one array (n, h, w, 3): for checks and
+    benchmarks; videos are written from the iterator, one frame at a time."""
+    frames = list(iter_frames(run, settings, ghosts=ghosts, title=title))
+    if not frames:
+        return np.zeros((0, settings.height, settings.width, 3), np.uint8)
+    return np.stack(frames)
 
 
 def _caption(img: np.ndarray, text: str) -> None:
@@ -158,34 +181,56 @@ def _caption(img: np.ndarray, text: str) -> None:
     )
 
 
-def write_video(frames: np.ndarray, path: str | Path, fps: int) -> Path:
-    """Encode RGB frames to H.264 yuv420p MP4 (plays in browsers), atomically."""
-    import imageio_ffmpeg
+def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: int) -> Path:
+    """Encode RGB frames to H.264 yuv420p MP4 (plays in browsers), atomically.
 
+    ``frames`` may be an iterator (:func:`iter_frames`): each frame goes to the
+    encoder (an ffmpeg process, which encodes while the next frame is rendered) as
+    soon as it is made, and is then dropped. The video is written to a temporary
+    file beside ``path`` and moved over it only when complete.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    h, w = frames.shape[1:3]
     fd, tmp = tempfile.mkstemp(suffix=".mp4", dir=path.parent, prefix=f".{path.stem}.")
     os.close(fd)
+    frames = iter(frames)
+    writer = None
     try:
-        writer = imageio_ffmpeg.write_frames(
-            tmp,
-            (w, h),
-            fps=fps,
-            codec="libx264",
-            pix_fmt_out="yuv420p",
-            macro_block_size=1,
-            output_params=["-crf", "23", "-movflags", "+faststart"],
-        )
-        writer.send(None)
         for f in frames:
+            if writer is None:
+                writer = _encoder(tmp, f.shape[1], f.shape[0], fps)
             writer.send(np.ascontiguousarray(f))
+        if writer is None:
+            raise ValueError(f"{path}: no frames to write")
         writer.close()
         os.replace(tmp, path)
     except BaseException:
+        if writer is not None:
+            with contextlib.suppress(Exception):
+                writer.close()  # stops the ffmpeg process
         Path(tmp).unlink(missing_ok=True)
         raise
+    finally:
+        if hasattr(frames, "close"):
+            frames.close()  # releases the renderer of an unfinished iter_frames
     return path
+
+
+def _encoder(tmp: str, width: int, height: int, fps: int):
+    """An imageio-ffmpeg writer (a generator fed with frames) for H.264 yuv420p."""
+    import imageio_ffmpeg
+
+    writer = imageio_ffmpeg.write_frames(
+        tmp,
+        (width, height),
+        fps=fps,
+        codec="libx264",
+        pix_fmt_out="yuv420p",
+        macro_block_size=1,
+        output_params=["-crf", "23", "-movflags", "+faststart"],
+    )
+    writer.send(None)
+    return writer
 
 
 def render_video(
@@ -196,8 +241,8 @@ def render_video(
     ghosts: Sequence[np.ndarray] = (),
     title: str | None = None,
 ) -> Path:
-    """Render ``run`` and write it to ``path`` (H.264 MP4)."""
-    frames = render_frames(run, settings, ghosts=ghosts, title=title)
+    """Render ``run`` and write it to ``path`` (H.264 MP4), streaming: memory of one frame."""
+    frames = iter_frames(run, settings, ghosts=ghosts, title=title)
     return write_video(frames, path, settings.fps)
 
 

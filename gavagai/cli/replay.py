@@ -75,7 +75,7 @@ def _check_reach(env, path: Path, xy, obj) -> None:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from gavagai.body.env import make_environment
-    from gavagai.body.render import VideoSettings, render_frames, write_video
+    from gavagai.body.render import VideoSettings, iter_frames, write_video
     from gavagai.body.run import replay
     from gavagai.evaluation.tracking import tracking_markdown, tracking_report
     from gavagai.io import write_text_atomic
@@ -90,8 +90,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
     frames = None
     if args.video:
         settings = VideoSettings(args.width, args.height, args.fps)
-        frames = render_frames(run, settings, ghosts=[xy], title=f"replay {args.path.name}")
-    # Everything computed: only now write, each file atomically.
+        frames = iter_frames(run, settings, ghosts=[xy], title=f"replay {args.path.name}")
+    # Everything computed (frames are rendered as the video is encoded): only now
+    # write, each file atomically.
     if frames is not None:
         write_video(frames, args.video, args.fps)
     if args.report:

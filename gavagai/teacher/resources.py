@@ -9,9 +9,12 @@ project's 2-core machine (``benchmarks/bench_spec_costs.py``; numbers in
 - the teacher's path: about 80 kB of memory per second of movement; the body's
   replay of it: 345 kB (tracking log and joint angles at 500 Hz, kept for the
   tracking report);
-- a video frame: about 2.1-2.3 x width x height x 3 bytes while a video is made
-  (``render_frames`` holds every frame, then copies them into one array), and
-  28 ms + 0.33 us per pixel to render.
+- a video: frames are streamed to the encoder (:func:`gavagai.body.render.write_video`),
+  so its memory does not grow with its length: about 140 MB for the renderer and
+  400 MB for the encoder (ffmpeg) plus about 80 bytes per pixel of a frame,
+  measured at 640x480 and 1920x1080; 28 ms + 0.33 us per pixel to render a frame.
+  Each worker process (:mod:`gavagai.parallel`) makes one video at a time, and a
+  run uses no more workers than :data:`MAX_VIDEO_BYTES` holds videos.
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ __all__ = [
     "check_video_memory",
     "demo_seconds",
     "estimate_run_seconds",
+    "video_bytes",
+    "video_workers",
 ]
 
 #: Laps of a closed figure: 20 laps of the default circle are a 60 s demonstration.
@@ -45,11 +50,14 @@ MAX_BODY_SECONDS = 7200.0
 #: Video frame sides (pixels) and rate: full-HD and 60 frames per second.
 MAX_VIDEO_SIDE = 1920
 MAX_VIDEO_FPS = 60
-#: Memory of one video's frames while it is made (2.3 w h 3 bytes each): 2 GiB.
+#: Memory of the videos being made at once (one per worker process): 2 GiB.
 MAX_VIDEO_BYTES = 2 * 1024**3
 
 _BODY_BYTES_PER_S = 345e3
-_FRAME_FACTOR = 2.3
+# One video while it is made, renderer and encoder together (480x480 to 1920x1080,
+# any length; before frames were streamed, 2.3 x 3 bytes per pixel of every frame).
+_VIDEO_FIXED_BYTES = 540e6
+_VIDEO_BYTES_PER_PIXEL = 80.0
 _RAMPS_S = 1.5  # the start and stop ramps, at most 0.75 s each
 # Wall time per estimated second (demo_seconds) and per episode, from exp1 seed 0
 # (20 demonstrations, 20 tests, 291 estimated seconds of each) with the numba
@@ -178,22 +186,31 @@ def check_resources(spec, source) -> None:
         raise InputError(source, "video.fps", f"must be <= {MAX_VIDEO_FPS}, got {video.fps}")
 
 
+def video_bytes(width: int, height: int) -> float:
+    """Estimated memory (bytes) of one video while it is made, whatever its length."""
+    return _VIDEO_FIXED_BYTES + _VIDEO_BYTES_PER_PIXEL * width * height
+
+
+def video_workers(video) -> int:
+    """How many videos of ``video``'s frame size fit :data:`MAX_VIDEO_BYTES` at once
+    (at least one): the most worker processes that may make videos together."""
+    return max(1, int(MAX_VIDEO_BYTES // video_bytes(video.width, video.height)))
+
+
 def check_video_memory(spec) -> None:
-    """Refuse to make videos whose frames would not fit :data:`MAX_VIDEO_BYTES`.
+    """Refuse to make videos when one alone would exceed :data:`MAX_VIDEO_BYTES`.
 
     Called by ``gavagai run`` when it makes videos (a spec may still run with
-    ``--no-video``): the longest reproduction lasts about the longest
-    demonstration, and every frame of one video is held in memory while it is made.
+    ``--no-video``). Frames are streamed to the encoder, so a video's length does
+    not count, only its frame size: within the size caps one video always fits
+    (about 0.8 GiB at 1920x1920); a run makes at most :func:`video_workers` at once.
     """
-    video, source = spec.video, spec.source
-    longest = _body_seconds(spec)[0]
-    frames = math.ceil(longest * video.fps) + 1
-    need = frames * _FRAME_FACTOR * video.width * video.height * 3
+    video = spec.video
+    need = video_bytes(video.width, video.height)
     if need > MAX_VIDEO_BYTES:
         raise InputError(
-            source,
+            spec.source,
             "video",
-            f"a video of the longest reproduction (about {longest:.0f} s, {frames} frames of "
-            f"{video.width}x{video.height}) would need about {need / 1024**3:.1f} GiB while it "
-            f"is made; at most {MAX_VIDEO_BYTES / 1024**3:g} GiB: a smaller size or frame rate",
+            f"a video of {video.width}x{video.height} would need about {need / 1024**3:.1f} "
+            f"GiB while it is made; at most {MAX_VIDEO_BYTES / 1024**3:g} GiB: a smaller size",
         )
