@@ -312,12 +312,19 @@ def _write(work, spec, data: Collected, results, reps, timing, video, bar) -> di
     report = report_mod.build_report(
         spec, data.demos, data.tests, results, evals, reps, data.replays
     )
-    report["figures"] = report_mod.write_figures(
-        work / "figures", spec, data.demos, data.tests, results, reps
-    )
-    if video:
-        main = next(iter(results))
-        report_mod.write_videos(work / "videos", spec, reps[main], results[main], bar)
+    from gavagai.parallel import Pool, worker_count
+    from gavagai.teacher.resources import video_workers
+
+    # Figures and videos are drawn by worker processes, each file from the same
+    # inputs as a serial run would use (gavagai.parallel): same bytes, less time.
+    workers = min(worker_count(), video_workers(spec.video)) if video else worker_count()
+    with Pool(workers) as pool, pool.deferring():
+        report["figures"] = report_mod.write_figures(
+            work / "figures", spec, data.demos, data.tests, results, reps
+        )
+        if video:
+            main = next(iter(results))
+            report_mod.write_videos(work / "videos", spec, reps[main], results[main], bar)
     timing["figures_and_videos"] = time.perf_counter() - t3
     return report
 

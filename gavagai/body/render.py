@@ -28,6 +28,7 @@ from gavagai.body import units
 from gavagai.body.physics import model_xml
 from gavagai.body.run import BodyRun
 from gavagai.errors import RenderingUnavailable
+from gavagai.parallel import deferrable
 
 TRAIL_RGBA = np.array([0.95, 0.35, 0.05, 0.9], dtype=np.float32)
 GHOST_RGBA = np.array([0.15, 0.45, 0.85, 0.45], dtype=np.float32)
@@ -233,6 +234,7 @@ def _encoder(tmp: str, width: int, height: int, fps: int):
     return writer
 
 
+@deferrable
 def render_video(
     run: BodyRun,
     path: str | Path,

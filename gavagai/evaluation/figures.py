@@ -41,6 +41,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from gavagai.learning.similarity import CHANCE_LEVEL
+from gavagai.parallel import deferrable
 
 __all__ = [
     "UNGROUPED",
@@ -325,6 +326,7 @@ def _context_limits(data: np.ndarray) -> list[tuple[float, float]]:
 
 
 # ------------------------------------------------------------------ figure 5 / 7
+@deferrable
 def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
     path: str | os.PathLike,
     *,
@@ -548,6 +550,7 @@ def _positions_panel(ax, objects, starts, members, colour, lims, r: int, bottom:
 
 
 # ------------------------------------------------------------------ figure 8
+@deferrable
 def membership_matrix(
     path: str | os.PathLike,
     memberships: np.ndarray,
@@ -619,6 +622,7 @@ def membership_matrix(
 
 
 # ------------------------------------------------------------------ distances
+@deferrable
 def affinity_matrix(
     path: str | os.PathLike,
     delta: np.ndarray,
@@ -759,6 +763,7 @@ def _reproduction_panel(ax, r: dict, time_cmap, time_norm) -> None:
     )
 
 
+@deferrable
 def reproductions(
     path: str | os.PathLike,
     runs: Sequence[Mapping],
@@ -931,6 +936,7 @@ def _projection(path, data, labels, title, what: str, dpi: float) -> Path:
         return _save(fig, path, dpi)
 
 
+@deferrable
 def speech_projection(
     path: str | os.PathLike,
     speech: np.ndarray,
@@ -946,6 +952,7 @@ def speech_projection(
     return _projection(path, speech, labels, title, "speech", dpi)
 
 
+@deferrable
 def gesture_projection(
     path: str | os.PathLike,
     gestures: np.ndarray,
@@ -985,6 +992,7 @@ def _strips(ax, pos, values, labels, cats, colours) -> None:
         )
 
 
+@deferrable
 def context_channels(
     path: str | os.PathLike,
     contexts: np.ndarray,
