@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import importlib
+import inspect
 import multiprocessing
 import os
 import signal
@@ -65,19 +66,21 @@ def _call(module: str, name: str, args: tuple, kwargs: dict) -> Any:
 
 
 def deferrable(fn: Callable) -> Callable:
-    """Mark ``fn`` (a module-level function writing one file, whose first argument
-    is that file's path) as one that a :class:`Pool` may run in a worker.
+    """Mark ``fn`` (a module-level function that writes one file, named by its
+    ``path`` argument, and returns that path) as one a :class:`Pool` may run in a worker.
 
     While a pool is :meth:`Pool.deferring`, a call returns the path at once and the
     work is queued; errors are raised when the pool's block ends.
     """
+    signature = inspect.signature(fn)
 
     @functools.wraps(fn)
-    def wrapper(path, *args, **kwargs):
+    def wrapper(*args, **kwargs):
         pool = _ACTIVE.get()
         if pool is None:
-            return fn(path, *args, **kwargs)
-        pool.submit(_call, fn.__module__, fn.__name__, (path, *args), kwargs)
+            return fn(*args, **kwargs)
+        path = signature.bind(*args, **kwargs).arguments["path"]
+        pool.submit(_call, fn.__module__, fn.__name__, args, kwargs)
         return Path(path)
 
     return wrapper

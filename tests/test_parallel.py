@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +58,24 @@ def test_figures_drawn_by_workers_are_the_serial_bytes(tmp_path):
 def test_a_workers_error_is_raised_when_the_block_ends(tmp_path):
     with pytest.raises(ValueError, match="PNG"), parallel.Pool(2) as pool, pool.deferring():
         F.speech_projection(tmp_path / "s.jpg", np.zeros((2, 3)), ["a", "b"])  # queued
+    assert not list(tmp_path.iterdir())
+
+
+@parallel.deferrable
+def _slow(path: Path, seconds: float) -> Path:
+    time.sleep(seconds)
+    Path(path).write_text("late")
+    return Path(path)
+
+
+def test_an_interrupt_in_the_block_terminates_the_workers(tmp_path):
+    with pytest.raises(KeyboardInterrupt), parallel.Pool(2) as pool, pool.deferring():
+        for i in range(4):
+            _slow(tmp_path / f"{i}.txt", 60.0)
+        workers = list(pool._pool._pool)
+        assert workers and all(w.is_alive() for w in workers)
+        raise KeyboardInterrupt  # what a SIGINT or SIGTERM raises in a run
+    assert not any(w.is_alive() for w in workers)
     assert not list(tmp_path.iterdir())
 
 
