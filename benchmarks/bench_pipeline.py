@@ -4,9 +4,10 @@ Runs each spec end to end (without video, and with it given ``--video``) in a fr
 process and prints one JSON line per stage: seconds and share of the run. The stages
 are the report's own ``timing_s`` fields (learning and reproduction per learner),
 split further where the report lumps them: the teacher's episodes, the body's
-replays, the speech and gesture episodes, the report, the figures, the videos and
-the dataset. A last line per run gives the wall time and the peak resident memory
-of the run's process (and of its worker processes, if any).
+replays, the speech and gesture episodes, the report, the dataset, and the figures
+and videos (drawn by worker processes, waiting for them included). A last line per
+run gives the wall time and the peak resident memory of the run's own process (the
+figure workers, children of a forkserver, are not counted in it).
 
 With ``--against DIR`` (another checkout of gavagai, e.g. the main branch) the same
 runs are made with that tree first, in the same session, and every line carries
@@ -62,12 +63,9 @@ def _instrument(timing: dict) -> None:
     ):
         setattr(experiment, name, _timed(timing, key, getattr(experiment, name)))
     dataset.save_dataset = _timed(timing, "dataset", dataset.save_dataset)
-    for name, key in (
-        ("build_report", "report"),
-        ("write_report", "report"),
-        ("write_figures", "figures"),
-        ("write_videos", "videos"),
-    ):
+    # Not write_figures / write_videos: with worker processes they only queue the
+    # drawing; the report's figures_and_videos times the whole block, waiting included.
+    for name, key in (("build_report", "build_report"), ("write_report", "write_report")):
         setattr(report, name, _timed(timing, key, getattr(report, name)))
 
 
@@ -84,7 +82,10 @@ def child(spec_path: str, video: bool) -> None:
         t = time.perf_counter()
         report = run_experiment(spec, Path(tmp) / "out", video=video, show_progress=False)
         wall = time.perf_counter() - t
-    stages = {k: v for k, v in report["timing_s"].items() if "." in k}  # per learner
+    timed = report["timing_s"]
+    stages = {k: v for k, v in timed.items() if "." in k}  # per learner
+    # The report's figures-and-videos block holds the evaluation and build_report too.
+    stages["figures_and_videos"] = timed["figures_and_videos"] - timing.get("build_report", 0.0)
     stages.update({k: round(v, 3) for k, v in timing.items()})
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     rss_children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024

@@ -177,8 +177,10 @@ def reproduce_tests(
 ) -> list[Reproduction]:
     """Closed-loop reproduction of every test context, judged against its true task."""
     from gavagai.evaluation import metrics
+    from gavagai.parallel import warm_up
     from gavagai.reproduction.reproduce import reproduce
 
+    warm_up()  # the figures' worker processes get ready on the core this loop leaves idle
     out = []
     for ep, g in zip(tests, result.selected, strict=True):
         run = reproduce(result.learner, int(g), ep.start, ep.object, env)

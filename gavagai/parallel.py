@@ -28,7 +28,7 @@ from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Pool", "deferrable", "worker_count"]
+__all__ = ["Pool", "deferrable", "warm_up", "worker_count"]
 
 #: Modules that every worker imports before its first job (the forkserver's preload).
 PRELOAD = ("gavagai", "gavagai.evaluation.figures", "gavagai.body.render")
@@ -86,6 +86,28 @@ def deferrable(fn: Callable) -> Callable:
     return wrapper
 
 
+def _forkserver():
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(list(PRELOAD))
+    return ctx
+
+
+def _may_fork(workers: int) -> bool:
+    # A daemonic process (a multiprocessing worker itself) may not have children.
+    return workers > 1 and not multiprocessing.current_process().daemon
+
+
+def warm_up() -> None:
+    """Start the forkserver now, without waiting: it imports the drawing modules
+    (about a second of CPU) while this process goes on, e.g. on the core that a
+    serial stage leaves idle, so that a later :class:`Pool` starts at once."""
+    if _may_fork(worker_count()):
+        from multiprocessing import forkserver
+
+        _forkserver()
+        forkserver.ensure_running()
+
+
 class Pool:
     """Worker processes for deferrable work, as a context manager.
 
@@ -100,11 +122,8 @@ class Pool:
         self._jobs: list = []
 
     def __enter__(self) -> Pool:
-        # A daemonic process (a multiprocessing worker itself) may not have children.
-        if self.workers > 1 and not multiprocessing.current_process().daemon:
-            ctx = multiprocessing.get_context("forkserver")
-            ctx.set_forkserver_preload(list(PRELOAD))
-            self._pool = ctx.Pool(self.workers, initializer=_init_worker)
+        if _may_fork(self.workers):
+            self._pool = _forkserver().Pool(self.workers, initializer=_init_worker)
         return self
 
     def submit(self, fn: Callable, *args, **kwargs) -> None:
