@@ -95,6 +95,16 @@ def test_a_bad_worker_count_is_refused(monkeypatch, raw):
     assert err.value.field == "GAVAGAI_WORKERS"
 
 
+def test_gavagai_run_refuses_a_bad_worker_count_before_any_work(tmp_path):
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(GOOD)
+    env = {**os.environ, "GAVAGAI_WORKERS": "0"}
+    cmd = [sys.executable, "-m", "gavagai.cli", "run", str(spec), "--out", str(tmp_path / "o")]
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+    assert proc.returncode == 2 and "GAVAGAI_WORKERS" in proc.stderr, proc.stderr
+    assert not (tmp_path / "o").exists()
+
+
 def _run(spec: Path, out: Path, workers: str) -> dict:
     env = {**os.environ, "GAVAGAI_WORKERS": workers}
     cmd = [sys.executable, "-m", "gavagai.cli", "run", str(spec), "--out", str(out), "--quiet"]

@@ -65,6 +65,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     spec = load_run_spec(args.spec, args.seed)
     out = args.out or RENDERS / spec.name
     check_output_folder(out, force=args.force, uses=[args.spec, args.dataset])
+    from gavagai.parallel import worker_count
+
+    worker_count()  # GAVAGAI_WORKERS checked before any work
     if not args.no_video:
         from gavagai.body.render import check_rendering
         from gavagai.teacher.resources import check_video_memory
