@@ -681,8 +681,17 @@ def affinity_matrix(
     n_cols = min(n_f, 3)
     n_rows = -(-n_f // n_cols)
     side = float(np.clip(0.09 * n + 2.2, 3.0, 5.0))
+    width, height = side * n_cols + 1.2, side * n_rows + 0.7
+    labels_in = 0.55 + 0.08 * max(len(lab) for lab, _, _ in blocks)  # y axis label and ticks
     with _style():
-        fig = _new_figure(side * n_cols + 1.2, side * n_rows + 0.7)
+        fig = _grid_figure(
+            width,
+            height,
+            n_rows,
+            n_cols,
+            margins=(labels_in, 1.5, 0.85, 0.55),
+            gaps=(labels_in + 0.1, 1.05),
+        )
         axes = [fig.add_subplot(n_rows, n_cols, i + 1) for i in range(n_f)]
         for f, ax in enumerate(axes):
             shown = np.ma.masked_where(~good[f], d[f])
@@ -708,9 +717,14 @@ def affinity_matrix(
             )
             ax.set_xlabel("demonstration (by true task)")
             ax.set_ylabel("demonstration (by true task)")
-        bar = fig.colorbar(im, ax=axes, shrink=0.85, pad=0.02)
-        bar.set_label("policy distance Δ (rad², log scale; bright = similar)")
-        if vmin <= CHANCE_LEVEL <= vmax:
+        grid = fig.subplotpars
+        cax = fig.add_axes((1 - 1.3 / width, grid.bottom, 0.2 / width, grid.top - grid.bottom))
+        bar = fig.colorbar(im, cax=cax)
+        chance = vmin <= CHANCE_LEVEL <= vmax
+        bar.set_label(
+            "policy distance Δ (rad², log scale; bright = similar)", labelpad=20 if chance else 4
+        )
+        if chance:
             bar.ax.axhline(CHANCE_LEVEL, color="r", lw=1.2)
             bar.ax.text(
                 1.6,
@@ -721,7 +735,7 @@ def affinity_matrix(
                 transform=bar.ax.get_yaxis_transform(),
                 va="center",
             )
-        fig.suptitle(title or "Policy distance between demonstrations, per framing")
+        _suptitle(fig, title or "Policy distance between demonstrations, per framing")
         return _save(fig, path, dpi)
 
 
