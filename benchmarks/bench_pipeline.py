@@ -29,6 +29,7 @@ import resource
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -103,6 +104,27 @@ def child(spec_path: str, video: bool) -> None:
     )
 
 
+def _children_hwm(stop: threading.Event, peak: dict) -> None:
+    """Poll this process's children (the ffmpeg encoder) for their peak resident memory.
+
+    ``RUSAGE_CHILDREN`` would not do: it counts the forked child's size before it
+    execs ffmpeg, i.e. this process's memory at that moment.
+    """
+    me = os.getpid()
+    while not stop.wait(0.1):
+        for tid in os.listdir(f"/proc/{me}/task"):
+            with open(f"/proc/{me}/task/{tid}/children") as fh:
+                pids = fh.read().split()
+            for pid in pids:
+                try:
+                    with open(f"/proc/{pid}/status") as fh:
+                        hwm = [ln for ln in fh if ln.startswith("VmHWM:")]
+                except OSError:
+                    continue
+                if hwm:
+                    peak[pid] = max(peak.get(pid, 0), int(hwm[0].split()[1]) // 1024)
+
+
 def video_child(seconds: float, width: int, height: int, fps: int) -> None:
     """Peak resident memory of making one long video (a replayed circle) in this process."""
     import numpy as np
@@ -115,10 +137,15 @@ def video_child(seconds: float, width: int, height: int, fps: int) -> None:
     xy = np.c_[0.8 * np.cos(np.pi * t / 3), 0.5 + 0.8 * np.sin(np.pi * t / 3)]
     run = replay(t, xy, [1.5, 1.5])
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    stop, encoder = threading.Event(), {}
+    poll = threading.Thread(target=_children_hwm, args=(stop, encoder), daemon=True)
+    poll.start()
     with tempfile.TemporaryDirectory(prefix="bench_pipeline.") as tmp:
         wall = time.perf_counter()
         render_video(run, Path(tmp) / "v.mp4", VideoSettings(width, height, fps), ghosts=[xy])
         wall = time.perf_counter() - wall
+    stop.set()
+    poll.join()
     row = {
         "stage": "video_memory",
         "frames": round(run.duration * fps),
@@ -127,16 +154,14 @@ def video_child(seconds: float, width: int, height: int, fps: int) -> None:
     row["wall_s"] = round(wall, 2)
     row["rss_before_video_mib"] = round(before)
     row["peak_rss_mib"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
-    row["encoder_peak_rss_mib"] = round(
-        resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    )
+    row["encoder_peak_rss_mib"] = max(encoder.values(), default=None)
     print(json.dumps({**row, "gavagai": gavagai.__file__}))
 
 
-def _video_memory(trees: list[Path], seconds: float = 20.0) -> None:
+def _video_memory(trees: list[Path], size: list[str], seconds: float = 20.0) -> None:
     for tree in trees:
         env = {**os.environ, "PYTHONPATH": str(tree)}
-        cmd = [sys.executable, __file__, "--video-child", str(seconds)]
+        cmd = [sys.executable, __file__, "--video-child", str(seconds), *size]
         out = subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True, text=True)
         row = json.loads(out.stdout.strip().splitlines()[-1])
         print(json.dumps({"tree": "this" if tree == ROOT else "baseline", **row}), flush=True)
@@ -186,16 +211,20 @@ def main() -> None:
         help="only: peak memory of one 20 s video at 640x480, 25 fps (500 frames)",
     )
     p.add_argument("--video-child", type=float, help=argparse.SUPPRESS)
+    p.add_argument("--width", type=int, default=640, help="--video-memory's frame width")
+    p.add_argument("--height", type=int, default=480, help="--video-memory's frame height")
+    p.add_argument("--fps", type=int, default=25, help="--video-memory's frame rate")
     args = p.parse_args()
     if args.child:
         child(args.child, args.video)
         return
     if args.video_child:
-        video_child(args.video_child, 640, 480, 25)
+        video_child(args.video_child, args.width, args.height, args.fps)
         return
     trees = ([args.against] if args.against else []) + [ROOT]
     if args.video_memory:
-        _video_memory(trees)
+        size = ["--width", str(args.width), "--height", str(args.height), "--fps", str(args.fps)]
+        _video_memory(trees, size)
         return
     for tree in trees:
         _run_child(tree, args.specs[0], False)  # warm numba's caches; not measured

@@ -51,7 +51,7 @@ def test_values_at_the_caps_load(tmp_path):
     # of frames, refused while they were all held) is made in bounded memory.
     assert resources._body_seconds(spec)[0] > 60
     resources.check_video_memory(spec)
-    assert resources.video_workers(spec.video) == 3
+    assert resources.video_workers(spec.video) == 2
 
 
 def test_video_memory_depends_on_frame_size_not_length():

@@ -16,7 +16,11 @@ temporary name in the target folder and moved over the target in one
 built on :class:`matplotlib.figure.Figure` with the Agg canvas and a fixed style
 (matplotlib defaults plus the settings below), so they neither touch nor depend on
 pyplot's global state, and the same inputs give the same bytes (the PNG carries no
-software or date metadata).
+software or date metadata), in whichever process they are drawn: every function is
+:func:`gavagai.parallel.deferrable`, so a run draws its figures in worker processes.
+The large grids (groups, distances, context, reproductions) are laid out by fixed
+margins and the others by constrained layout run once; a figure costs about a
+second of CPU, not several.
 
 Spatial coordinates are paper units in the robot frame (x to the right, y away
 from the robot) unless a panel says it shows another framing.

@@ -10,9 +10,11 @@ project's 2-core machine (``benchmarks/bench_spec_costs.py``; numbers in
   replay of it: 345 kB (tracking log and joint angles at 500 Hz, kept for the
   tracking report);
 - a video: frames are streamed to the encoder (:func:`gavagai.body.render.write_video`),
-  so its memory does not grow with its length: about 140 MB for the renderer and
-  400 MB for the encoder (ffmpeg) plus about 80 bytes per pixel of a frame,
-  measured at 640x480 and 1920x1080; 28 ms + 0.33 us per pixel to render a frame.
+  so its memory does not grow with its length: about 160 MB + 34 bytes per pixel of
+  a frame in the rendering process and 60 MB + 210 bytes per pixel in the encoder
+  (ffmpeg's x264, on 2 cores), measured at 640x480 and 1920x1080
+  (``benchmarks/bench_pipeline.py --video-memory``); 28 ms + 0.33 us per pixel to
+  render a frame.
   Each worker process (:mod:`gavagai.parallel`) makes one video at a time, and a
   run uses no more workers than :data:`MAX_VIDEO_BYTES` holds videos.
 """
@@ -54,10 +56,11 @@ MAX_VIDEO_FPS = 60
 MAX_VIDEO_BYTES = 2 * 1024**3
 
 _BODY_BYTES_PER_S = 345e3
-# One video while it is made, renderer and encoder together (480x480 to 1920x1080,
-# any length; before frames were streamed, 2.3 x 3 bytes per pixel of every frame).
-_VIDEO_FIXED_BYTES = 540e6
-_VIDEO_BYTES_PER_PIXEL = 80.0
+# One video while it is made, renderer and encoder together (640x480: 171 + 122 MB,
+# 1920x1080: 231 + 489 MB, any length; before frames were streamed, 2.3 x 3 bytes
+# per pixel of every frame on top).
+_VIDEO_FIXED_BYTES = 220e6
+_VIDEO_BYTES_PER_PIXEL = 245.0
 _RAMPS_S = 1.5  # the start and stop ramps, at most 0.75 s each
 # Wall time per estimated second (demo_seconds) and per episode, from exp1 seed 0
 # (20 demonstrations, 20 tests, 291 estimated seconds of each) with the numba
@@ -203,7 +206,7 @@ def check_video_memory(spec) -> None:
     Called by ``gavagai run`` when it makes videos (a spec may still run with
     ``--no-video``). Frames are streamed to the encoder, so a video's length does
     not count, only its frame size: within the size caps one video always fits
-    (about 0.8 GiB at 1920x1920); a run makes at most :func:`video_workers` at once.
+    (about 1.1 GB at 1920x1920); a run makes at most :func:`video_workers` at once.
     """
     video = spec.video
     need = video_bytes(video.width, video.height)
