@@ -89,7 +89,6 @@ def child(spec_path: str, video: bool) -> None:
     stages["figures_and_videos"] = timed["figures_and_videos"] - timing.get("build_report", 0.0)
     stages.update({k: round(v, 3) for k, v in timing.items()})
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    rss_children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     print(
         json.dumps(
             {
@@ -97,7 +96,6 @@ def child(spec_path: str, video: bool) -> None:
                 "stages": stages,
                 "report_timing_s": report["timing_s"],
                 "peak_rss_mib": round(rss, 1),
-                "peak_rss_workers_mib": round(rss_children, 1),
                 "gavagai": gavagai.__file__,
             }
         )
@@ -185,7 +183,6 @@ def _lines(result: dict, base: dict | None, spec: str, video: bool, tree: str) -
         rows.append(row)
     row = {"spec": spec, "video": video, "tree": tree, "stage": "run", "s": total}
     row["peak_rss_mib"] = result["peak_rss_mib"]
-    row["peak_rss_workers_mib"] = result["peak_rss_workers_mib"]
     if base is not None:
         row["ratio_to_baseline"] = round(total / base["wall_s"], 3)
         row["peak_rss_ratio"] = round(result["peak_rss_mib"] / base["peak_rss_mib"], 3)
