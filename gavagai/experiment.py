@@ -250,6 +250,7 @@ def run_experiment(
     show_progress: bool = True,
     dataset=None,
     learner_params: dict[str, dict] | None = None,
+    figures: bool = True,
 ) -> dict:
     """Everything for one spec: collect, learn, reproduce, write (report, figures, videos).
 
@@ -261,6 +262,8 @@ def run_experiment(
     format of :mod:`gavagai.teacher.dataset`), demonstrations and tests are read from
     it instead of made by the teacher; those not yet replayed are replayed.
     ``learner_params`` maps a learner's name to parameters for its factory.
+    ``figures=False`` (sweeps, which keep only the report) draws no figures and no
+    videos: the report's ``figures`` list is then empty.
     """
     from pathlib import Path
 
@@ -275,12 +278,13 @@ def run_experiment(
         t0 = time.perf_counter()
         bar = tqdm(desc=spec.name, unit="run", disable=not show_progress, leave=False)
         data = collect(spec, dataset, bar)
-        bar.total = len(data.demos) + len(data.tests) * (len(names) + bool(video))
+        bar.total = len(data.demos) + len(data.tests) * (len(names) + bool(video and figures))
         bar.refresh()
         timing["teacher_and_replay"] = time.perf_counter() - t0
         params = {n: (learner_params or {}).get(n, {}) for n in names}
         results, reps = _learn_and_reproduce(spec, data, params, timing, bar)
-        report = _write(work, spec, data, results, reps, timing, video, bar)
+        draw = ("figures+videos" if video else "figures") if figures else "nothing"
+        report = _write(work, spec, data, results, reps, timing, bar, draw)
         timing["total"] = time.perf_counter() - t0
         report["timing_s"] = {k: round(v, 3) for k, v in timing.items()}
         report_mod.write_report(work, report)
@@ -309,7 +313,7 @@ def _learn_and_reproduce(spec, data: Collected, params: dict[str, dict], timing:
     return results, reps
 
 
-def _write(work, spec, data: Collected, results, reps, timing, video, bar) -> dict:
+def _write(work, spec, data: Collected, results, reps, timing, bar, draw: str) -> dict:
     from gavagai.evaluation import report as report_mod
     from gavagai.teacher.dataset import save_dataset
 
@@ -319,6 +323,11 @@ def _write(work, spec, data: Collected, results, reps, timing, video, bar) -> di
     report = report_mod.build_report(
         spec, data.demos, data.tests, results, evals, reps, data.replays
     )
+    video = draw == "figures+videos"
+    if draw == "nothing":
+        report["figures"] = []
+        timing["figures_and_videos"] = time.perf_counter() - t3
+        return report
     from gavagai.parallel import Pool, worker_count
     from gavagai.teacher.resources import video_workers
 

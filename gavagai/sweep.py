@@ -179,8 +179,14 @@ def execute(job: Job) -> Outcome:
         spec = job_spec(job.spec_text, job.spec_path, job.seed, job.setting)
         params = learner_params(spec, job.setting)
         with tempfile.TemporaryDirectory(prefix="gavagai-sweep-") as tmp:
+            # Only the report is kept: no figures or videos (40 % of an exp2_beyond run).
             report = run_experiment(
-                spec, Path(tmp) / "run", video=False, show_progress=False, learner_params=params
+                spec,
+                Path(tmp) / "run",
+                video=False,
+                show_progress=False,
+                learner_params=params,
+                figures=False,
             )
         return Outcome(job, report=report, timing={"run_s": time.perf_counter() - t0})
     except Exception:  # a failed run is recorded, and the sweep goes on
