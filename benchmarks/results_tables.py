@@ -1,0 +1,144 @@
+"""``docs/results.md``'s sweep tables, from a finished ``gavagai sweep`` folder.
+
+The means, 95 % intervals and paired differences are the sweep's own
+(``stats.json``, as ``gavagai sweep`` computed them); the per-task counts (seeds in
+which a task was recovered exactly, or got its true framing) and the run times are
+read from each run's ``report.json`` and ``sweep.jsonl``. Nothing is typed by hand:
+rerun this on the sweep folder and paste its output.
+
+Run: ``python benchmarks/results_tables.py renders/results50 [--plots docs/img/results]``
+(``--plots`` also copies the sweep's strip plots there and links them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+from collections import defaultdict
+from pathlib import Path
+
+METRICS = (
+    ("ari", "ARI", False),
+    ("tasks_recovered", "tasks recovered", True),
+    ("framing_accuracy", "framing", True),
+    ("selection_accuracy", "selection", True),
+    ("reproduction_success", "reproduction", True),
+)
+
+
+def ci(c: dict, pct: bool) -> str:
+    """``mean [lo, hi]``: rates in %, one decimal; ARI with three."""
+    if c["mean"] is None:
+        return "-"
+    f = (lambda x: f"{100 * x:.1f}") if pct else (lambda x: f"{x:.3f}")
+    return f"{f(c['mean'])} [{f(c['lo'])}, {f(c['hi'])}]"
+
+
+def load_runs(folder: Path) -> dict[str, list[dict]]:
+    """spec -> the reports of its finished runs (setting ``base`` only), and run times."""
+    runs: dict[str, list[dict]] = defaultdict(list)
+    for line in (folder / "sweep.jsonl").read_text().splitlines():
+        row = json.loads(line)
+        if row["status"] != "ok":
+            continue
+        spec, setting, _ = row["key"].split("/")
+        if setting != "base":
+            continue
+        report = json.loads((folder / row["key"] / "report.json").read_text())
+        runs[spec].append({"report": report, "run_s": row.get("run_s")})
+    return runs
+
+
+def spec_section(spec: str, stats: dict, runs: list[dict]) -> list[str]:
+    learners = list(runs[0]["report"]["learners"])
+    n = len(runs)
+    head = " | ".join(label for _, label, _ in METRICS)
+    lines = [
+        f"### {spec}: {n} seeds",
+        "",
+        "Mean and 95 % bootstrap interval over seeds (rates in %, ARI as is).",
+        "",
+        f"| learner | seeds | {head} |",
+        "|---|---:|" + "---|" * len(METRICS),
+    ]
+    for name in learners:
+        cell = stats["summary"][f"{spec}|base|{name}"]
+        vals = " | ".join(ci(cell[m], pct) for m, _, pct in METRICS)
+        lines.append(f"| {name} | {cell['ari']['n']} | {vals} |")
+    for key, cell in stats["paired"].items():
+        s, _, pair = key.split("|")
+        if s == spec:
+            vals = " | ".join(ci(cell[m], pct) for m, _, pct in METRICS)
+            lines.append(
+                f"| **{pair.replace('-', ' - ')}** (paired) | {cell['ari']['n']} | {vals} |"
+            )
+    lines.append("")
+    all_rec = {
+        name: sum(
+            r["report"]["learners"][name]["grouping"]["tasks_recovered"]
+            == r["report"]["learners"][name]["grouping"]["n_tasks"]
+            for r in runs
+        )
+        for name in learners
+    }
+    lines.append(
+        "All tasks recovered: "
+        + ", ".join(f"{name} in {k} of {n} seeds" for name, k in all_rec.items())
+        + "."
+    )
+    times = [r["run_s"] for r in runs if r["run_s"] is not None]
+    if times:
+        lines.append(
+            f"Wall time per run (both learners, 2 workers sharing 2 cores with other jobs): "
+            f"median {statistics.median(times):.0f} s, max {max(times):.0f} s."
+        )
+    tasks = list(runs[0]["report"]["learners"][learners[0]]["grouping"]["per_task"])
+    cols = []
+    for name in learners:
+        cols += [f"{name} recovered", f"{name} framing", f"{name} reproduction %"]
+    lines += [
+        "",
+        "Per task: seeds in which it was recovered exactly and got its true framing "
+        "(of " + str(n) + "), and its reproduction success (mean over seeds, from `stats.json`).",
+        "",
+        "| task | " + " | ".join(cols) + " |",
+        "|---|" + "---:|" * len(cols),
+    ]
+    for task in tasks:
+        row = []
+        for name in learners:
+            secs = [r["report"]["learners"][name] for r in runs]
+            rec = sum(bool(s["grouping"]["per_task"].get(task)) for s in secs)
+            fr = sum(bool(s["framing"]["per_task"].get(task)) for s in secs)
+            rep = stats["per_task"][f"{spec}|base|{name}"].get(task)
+            row += [str(rec), str(fr), "-" if rep is None else f"{100 * rep:.0f}"]
+        lines.append(f"| {task} | " + " | ".join(row) + " |")
+    return [*lines, ""]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", type=Path, help="the sweep's --out folder")
+    ap.add_argument("--plots", type=Path, help="copy plots/*.png here and link them")
+    ap.add_argument("--doc", type=Path, default=Path("docs/results.md"), help="links relative to")
+    args = ap.parse_args()
+    stats = json.loads((args.folder / "stats.json").read_text())
+    runs = load_runs(args.folder)
+    lines: list[str] = []
+    for spec in sorted(runs):
+        lines += spec_section(spec, stats, runs[spec])
+    if args.plots is not None:
+        args.plots.mkdir(parents=True, exist_ok=True)
+        lines += ["### Plots", ""]
+        for png in sorted((args.folder / "plots").glob("*.png")):
+            shutil.copyfile(png, args.plots / png.name)
+            rel = os.path.relpath(args.plots / png.name, args.doc.parent)
+            lines += [f"![{png.stem}]({Path(rel).as_posix()})", ""]
+    print("\n".join(lines).rstrip() + "\n")
+
+
+if __name__ == "__main__":
+    main()
