@@ -16,6 +16,7 @@ this prints one JSON line per case:
   sampled every 0.1 s from ``/proc`` (Python and ffmpeg at the same time);
 - from ``report.json`` when there is one: MuJoCo warnings (replays and
   reproductions), body failures, tasks recovered and reproductions per learner;
+  with videos, their number and the longest one's frame count;
 - ``clean``: the expected outcome (``ok``: exit 0, no traceback, no MuJoCo warning;
   ``refused``: exit 2, one line, no traceback, no output folder) and peak < 3 GiB.
 
@@ -437,7 +438,12 @@ def run_case(case: Case, tmp: Path) -> dict:
             }
             for name, s in r["learners"].items()
         }
-        row["videos"] = len(list((out / "videos").glob("*.mp4"))) if case.video else 0
+        videos = sorted((out / "videos").glob("*.mp4")) if case.video else []
+        row["videos"] = len(videos)
+        if videos:  # the memory a video needs grows with its length: the longest one's
+            from imageio_ffmpeg import count_frames_and_secs
+
+            row["longest_video_frames"] = max(count_frames_and_secs(v)[0] for v in videos)
     warnings = row.get("replay_mujoco_warnings", 0) + sum(
         s["mujoco_warnings"] for s in row.get("learners", {}).values()
     )

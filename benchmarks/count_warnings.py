@@ -44,7 +44,7 @@ def sweep_counts(folder: Path) -> dict[str, Counter]:
     by_spec: dict[str, Counter] = {}
     for line in (folder / "sweep.jsonl").read_text().splitlines():
         row = json.loads(line)
-        spec = row.get("spec") or row["key"].split("/")[0]
+        spec = row["key"].split("/")[0]  # the spec's name (the final index gives its path)
         c = by_spec.setdefault(spec, Counter())
         c["runs"] += 1
         status = row["status"]

@@ -3,7 +3,7 @@
 The means, 95 % intervals and paired differences are the sweep's own
 (``stats.json``, as ``gavagai sweep`` computed them); the per-task counts (seeds in
 which a task was recovered exactly, or got its true framing) and the run times are
-read from each run's ``report.json`` and ``sweep.jsonl``. Nothing is typed by hand:
+read from each run's ``report.json``. Nothing is typed by hand:
 rerun this on the sweep folder and paste its output.
 
 Run: ``python benchmarks/results_tables.py renders/results50 [--plots docs/img/results]``
@@ -38,7 +38,7 @@ def ci(c: dict, pct: bool) -> str:
 
 
 def load_runs(folder: Path) -> dict[str, list[dict]]:
-    """spec -> the reports of its finished runs (setting ``base`` only), and run times."""
+    """spec -> the reports of its finished runs (setting ``base`` only)."""
     runs: dict[str, list[dict]] = defaultdict(list)
     for line in (folder / "sweep.jsonl").read_text().splitlines():
         row = json.loads(line)
@@ -48,8 +48,31 @@ def load_runs(folder: Path) -> dict[str, list[dict]]:
         if setting != "base":
             continue
         report = json.loads((folder / row["key"] / "report.json").read_text())
-        runs[spec].append({"report": report, "run_s": row.get("run_s")})
+        runs[spec].append({"report": report, "run_s": report["timing_s"]["total"]})
     return runs
+
+
+def first_seeds(spec: str, runs: list[dict], n: int) -> list[str]:
+    """Plain means over seeds 0 to n-1 (to compare with an older n-seed table)."""
+    from gavagai.evaluation.sweep_report import METRICS as GET
+
+    runs = [r for r in runs if r["report"]["seed"] < n]
+    head = " | ".join(label for _, label, _ in METRICS)
+    lines = [
+        f"Means over seeds 0-{n - 1} only ({len(runs)} runs), for comparison with {n}-seed tables:",
+        "",
+        f"| learner | {head} |",
+        "|---|" + "---|" * len(METRICS),
+    ]
+    for name in runs[0]["report"]["learners"]:
+        vals = []
+        for m, _, pct in METRICS:
+            v = [GET[m](r["report"]["learners"][name]) for r in runs]
+            v = [x for x in v if x is not None]
+            mean = sum(v) / len(v) if v else None
+            vals.append("-" if mean is None else f"{100 * mean:.1f}" if pct else f"{mean:.3f}")
+        lines.append(f"| {name} | " + " | ".join(vals) + " |")
+    return [*lines, ""]
 
 
 def spec_section(spec: str, stats: dict, runs: list[dict]) -> list[str]:
@@ -92,17 +115,19 @@ def spec_section(spec: str, stats: dict, runs: list[dict]) -> list[str]:
     times = [r["run_s"] for r in runs if r["run_s"] is not None]
     if times:
         lines.append(
-            f"Wall time per run (both learners, 2 workers sharing 2 cores with other jobs): "
+            "Wall time per run (`timing_s.total`; both learners; 2 workers on 2 cores shared "
+            "with other jobs): "
             f"median {statistics.median(times):.0f} s, max {max(times):.0f} s."
         )
-    tasks = list(runs[0]["report"]["learners"][learners[0]]["grouping"]["per_task"])
+    tasks = sorted(runs[0]["report"]["learners"][learners[0]]["grouping"]["per_task"])
     cols = []
     for name in learners:
         cols += [f"{name} recovered", f"{name} framing", f"{name} reproduction %"]
     lines += [
         "",
         "Per task: seeds in which it was recovered exactly and got its true framing "
-        "(of " + str(n) + "), and its reproduction success (mean over seeds, from `stats.json`).",
+        "(of " + str(n) + "; `report.json` `grouping.per_task`, `framing.per_task`), and its "
+        "reproduction success (mean over seeds, from `stats.json`).",
         "",
         "| task | " + " | ".join(cols) + " |",
         "|---|" + "---:|" * len(cols),
@@ -123,13 +148,22 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder", type=Path, help="the sweep's --out folder")
     ap.add_argument("--plots", type=Path, help="copy plots/*.png here and link them")
+    ap.add_argument("--first", type=int, help="also plain means over seeds 0 to FIRST-1")
     ap.add_argument("--doc", type=Path, default=Path("docs/results.md"), help="links relative to")
     args = ap.parse_args()
     stats = json.loads((args.folder / "stats.json").read_text())
     runs = load_runs(args.folder)
     lines: list[str] = []
     for spec in sorted(runs):
+        counted = {k.split("|")[0]: c["ari"]["n"] for k, c in stats["summary"].items()}
+        if counted.get(spec) != len(runs[spec]):
+            raise SystemExit(
+                f"{spec}: stats.json counts {counted.get(spec)} runs, the folder holds "
+                f"{len(runs[spec])}: summarise the sweep again (benchmarks/finish_sweep.py)"
+            )
         lines += spec_section(spec, stats, runs[spec])
+        if args.first:
+            lines += first_seeds(spec, runs[spec], args.first)
     if args.plots is not None:
         args.plots.mkdir(parents=True, exist_ok=True)
         lines += ["### Plots", ""]
