@@ -477,7 +477,12 @@ def table(paths: list[Path]) -> str:
         warn = r.get("replay_mujoco_warnings", 0) + sum(s["mujoco_warnings"] for s in learners)
         fails = sum(s["body_failures"] for s in learners)
         text = r["last_line"] if r["rc"] != 0 else r.get("note", "")
-        text = text.split(": ", 3)[-1] if r["rc"] == 2 else text  # the field and why
+        parts = [text.split(": ", 3)[-1] if r["rc"] == 2 else text]  # the field and why
+        if "longest_video_frames" in r:
+            parts.append(f"{r['videos']} videos, the longest {r['longest_video_frames']} frames")
+        if r["rc"] == 0 and r["stderr_lines"]:
+            parts.append(f"{r['stderr_lines']} lines on stderr, the last: {r['last_line']}")
+        text = "; ".join(p for p in parts if p)
         out.append(
             f"| {name} | {r['expect']} | {'yes' if r['video'] else 'no'} | {r['rc']} "
             f"| {r['wall_s']:.0f} | {r['peak_rss_gib']:.2f} / {r['peak_tree_gib']:.2f} "

@@ -53,6 +53,7 @@ def sweep_counts(folder: Path) -> dict[str, Counter]:
             continue
         c["ok"] += 1
         report = json.loads((folder / row["key"] / "report.json").read_text())
+        c["replays"] += report["n_demonstrations"]
         c["replay_mujoco_warnings"] += report["replay_mujoco_warnings"]
         for sec in report["learners"].values():
             c["reproductions"] += sec["reproduction"]["n"]
@@ -87,14 +88,14 @@ def main() -> int:
     for spec, c in sorted(sweep_counts(args.folder).items()):
         print(
             json.dumps(
-                {"spec": spec, **{k: c[k] for k in ("runs", "ok", "reproductions")}}
+                {"spec": spec, **{k: c[k] for k in ("runs", "ok", "replays", "reproductions")}}
                 | {k: c[k] for k in BAD if not k.startswith("log")}
             )
         )
         total.update(c)
     logs, lines = log_counts(args.log)
     total.update(logs)
-    keys = ("runs", "ok", "reproductions", "logs", *BAD)
+    keys = ("runs", "ok", "replays", "reproductions", "logs", *BAD)
     print(json.dumps({"spec": "total", **{k: total[k] for k in keys}, "log_lines": lines}))
     return int(any(total[k] for k in BAD))
 
