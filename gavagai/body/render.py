@@ -15,7 +15,6 @@ from __future__ import annotations
 import contextlib
 import itertools
 import os
-import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,7 @@ from gavagai.body import units
 from gavagai.body.physics import model_xml
 from gavagai.body.run import BodyRun
 from gavagai.errors import RenderingUnavailable
+from gavagai.io import atomic_file
 from gavagai.parallel import deferrable
 
 TRAIL_RGBA = np.array([0.95, 0.35, 0.05, 0.9], dtype=np.float32)
@@ -191,10 +191,18 @@ def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: int) -> Pat
     file beside ``path`` and moved over it only when complete.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".mp4", dir=path.parent, prefix=f".{path.stem}.")
-    os.close(fd)
     frames = iter(frames)
+    try:
+        with atomic_file(path, suffix=".mp4") as tmp:  # ffmpeg picks MP4 by the suffix
+            _encode(frames, tmp, fps, path)
+    finally:
+        if hasattr(frames, "close"):
+            frames.close()  # releases the renderer of an unfinished iter_frames
+    return path
+
+
+def _encode(frames, tmp: str, fps: int, path: Path) -> None:
+    """Feed ``frames`` to ffmpeg writing ``tmp``; stop ffmpeg if anything fails."""
     writer = None
     try:
         for f in frames:
@@ -204,17 +212,11 @@ def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: int) -> Pat
         if writer is None:
             raise ValueError(f"{path}: no frames to write")
         writer.close()
-        os.replace(tmp, path)
     except BaseException:
         if writer is not None:
             with contextlib.suppress(Exception):
                 writer.close()  # stops the ffmpeg process
-        Path(tmp).unlink(missing_ok=True)
         raise
-    finally:
-        if hasattr(frames, "close"):
-            frames.close()  # releases the renderer of an unfinished iter_frames
-    return path
 
 
 def _encoder(tmp: str, width: int, height: int, fps: int):

@@ -28,9 +28,7 @@ from the robot) unless a panel says it shows another framing.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -44,6 +42,7 @@ from matplotlib.colors import LogNorm, Normalize, to_rgb
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from gavagai.io import atomic_file
 from gavagai.learning.similarity import CHANCE_LEVEL
 from gavagai.parallel import deferrable
 
@@ -208,16 +207,8 @@ def _save(fig: Figure, path: Path, dpi: float) -> Path:
     if fig.get_layout_engine() is not None:
         fig.get_layout_engine().execute(fig)
         fig.set_layout_engine("none")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=dpi, metadata={"Software": None})
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with atomic_file(path) as tmp, open(tmp, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=dpi, metadata={"Software": None})
     return path
 
 
