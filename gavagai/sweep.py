@@ -12,9 +12,11 @@ alone: results do not depend on the number of workers or on the order jobs end.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
+import os
 import re
 import tomllib
 import traceback
@@ -178,7 +180,8 @@ def execute(job: Job) -> Outcome:
     try:
         spec = job_spec(job.spec_text, job.spec_path, job.seed, job.setting)
         params = learner_params(spec, job.setting)
-        with tempfile.TemporaryDirectory(prefix="gavagai-sweep-") as tmp:
+        # No figures, so no drawing workers: one sweep job is one process.
+        with tempfile.TemporaryDirectory(prefix="gavagai-sweep-") as tmp, _one_process():
             # Only the report is kept: no figures or videos (40 % of an exp2_beyond run).
             report = run_experiment(
                 spec,
@@ -193,6 +196,21 @@ def execute(job: Job) -> Outcome:
         return Outcome(
             job, error=traceback.format_exc(), timing={"run_s": time.perf_counter() - t0}
         )
+
+
+@contextlib.contextmanager
+def _one_process():
+    """``GAVAGAI_WORKERS=1`` for the block: a sweep job starts no worker pool (Ray
+    runs one job per core already)."""
+    old = os.environ.get("GAVAGAI_WORKERS")
+    os.environ["GAVAGAI_WORKERS"] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["GAVAGAI_WORKERS"]
+        else:
+            os.environ["GAVAGAI_WORKERS"] = old
 
 
 # --------------------------------------------------------------------------- executors
