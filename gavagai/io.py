@@ -238,12 +238,21 @@ class Interrupted(KeyboardInterrupt):
 #: Signals received, and how deep we are in C code that calls back into Python.
 _pending: list[int] = []
 _deferring = [0]
+#: The last signal our handler caught: a library that catches our Interrupted and
+#: raises its own KeyboardInterrupt (Ray's ``get``) loses the signal's number.
+_last = [0]
+
+
+def received_signal() -> int | None:
+    """The last SIGINT or SIGTERM caught since the handlers were installed."""
+    return _last[0] or None
 
 
 def _raise_interrupted(signum, frame) -> None:
     # Ignore further signals while unwinding, so cleanup is not interrupted.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _last[0] = signum
     if _deferring[0]:
         _pending.append(signum)
     else:
@@ -278,5 +287,6 @@ def deferred_interrupts() -> Iterator[None]:
 def install_interrupt_handlers() -> None:
     """SIGINT and SIGTERM raise :class:`Interrupted` in the main thread."""
     _pending.clear()
+    _last[0] = 0
     signal.signal(signal.SIGINT, _raise_interrupted)
     signal.signal(signal.SIGTERM, _raise_interrupted)

@@ -234,6 +234,11 @@ def connect_ray(address: str | None, workers: int | None) -> None:
             ray.init(address=address, **kwargs)
     except Exception as exc:  # ConnectionError, auth, client mode missing...
         raise InputError(None, "--address", f"cannot join Ray at {address!r}: {exc}") from None
+    # Ray's core worker installs its own SIGTERM handler (it printed "*** SIGTERM
+    # received ..." and no line of ours): ours again, so a sweep stops as a run does.
+    from gavagai.io import install_interrupt_handlers
+
+    install_interrupt_handlers()
 
 
 def disconnect_ray() -> None:

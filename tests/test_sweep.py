@@ -154,3 +154,22 @@ def test_sigkill_then_resume_gives_each_run_once(spec, serial, tmp_path):
     lines = [json.loads(x) for x in (out / "sweep.jsonl").read_text().splitlines()]
     assert sorted(x["key"] for x in lines) == sorted({x["key"] for x in lines})  # once each
     assert len(lines) == 3 and not list(out.rglob(".gavagai-work.*"))
+
+
+@pytest.mark.slow
+def test_sigterm_stops_a_ray_sweep_with_one_line(spec, tmp_path):
+    """Ray's core worker installs its own SIGTERM handler (it printed "*** SIGTERM
+    received ..." and no line of ours); the sweep puts ours back after joining Ray."""
+    out = tmp_path / "sw"
+    proc = _sweep(spec, out, "--workers", "2")
+    end = time.monotonic() + 600
+    while not list(out.rglob("seed_*")) and time.monotonic() < end:
+        time.sleep(0.1)  # runs are under way (Ray is up)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert err.strip().splitlines() == ["gavagai: interrupted (SIGTERM); partial output removed"], (
+        err
+    )
+    assert not (out / "sweep.md").exists() and not list(out.rglob(".gavagai-work.*"))

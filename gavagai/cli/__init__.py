@@ -40,7 +40,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from gavagai.io import Interrupted, install_interrupt_handlers
+    from gavagai.io import Interrupted, install_interrupt_handlers, received_signal
 
     saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -54,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gavagai: error: {exc}", file=sys.stderr)
         return 3
     except KeyboardInterrupt as exc:
-        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+        signum = exc.signum if isinstance(exc, Interrupted) else received_signal()
+        signum = signum or signal.SIGINT
         name = signal.Signals(signum).name
         print(f"gavagai: interrupted ({name}); partial output removed", file=sys.stderr)
         return 128 + int(signum)
