@@ -181,9 +181,10 @@ def fixed_cases() -> list[Case]:
         Case(
             "laps_cap_video_480",
             sub(k, (circle, "radius = 0.5, laps = 20, speed = 1.0 }"), (small, default)),
-            "refused",
+            "ok",
             video=True,
-            note="its videos at the default 480x480, 20 fps would pass the 2 GiB frame cap",
+            heavy=True,
+            note="accepted since frames stream to the encoder (the 2 GiB cap was on frames held)",
         ),
         Case(
             "laps_over_cap", sub(k, (circle, "radius = 0.5, laps = 20.5, speed = 1.0 }")), "refused"
@@ -243,9 +244,10 @@ def fixed_cases() -> list[Case]:
             sub(
                 k, ("width = 160, height = 160, fps = 10", "width = 1920, height = 1920, fps = 60")
             ),
-            "refused",
+            "ok",
             video=True,
-            note="refused by the frame-memory estimate when videos are asked for",
+            heavy=True,
+            note="accepted since frames stream (one 1920x1920 video is about 1.1 GB to make)",
         ),
         Case(
             "video_all_caps_no_video",

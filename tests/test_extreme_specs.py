@@ -32,11 +32,9 @@ ACCEPTED = [c for c in CASES if c.expect == "ok"]
 #: The field each refusal must name.
 FIELDS = {
     "voice_unknown": "tasks[0].speech.voice",
-    "laps_cap_video_480": "video",
     "laps_over_cap": "tasks[0].response.laps",
     "speed_over_max": "tasks[0].response.speed",
     "lasa_rotation_361": "tasks[3].response.rotation",
-    "video_all_caps": "video",
     "video_over_side": "video.width",
     "video_over_fps": "video.fps",
     "far_object_box": "defaults.object",
