@@ -99,3 +99,15 @@ def test_a_failure_while_streaming_leaves_no_file(tmp_path):
     with pytest.raises(RuntimeError, match="renderer lost"):
         write_video(frames(), tmp_path / "x.mp4", fps=10)
     assert not list(tmp_path.iterdir())
+
+
+def test_a_successful_encoding_prints_nothing(tmp_path, capfd):
+    """ffmpeg's probe warned "not enough frames to estimate rate" on stderr for a
+    large frame at 1 fps (a run that succeeded printed six ffmpeg lines)."""
+    from gavagai.body.render import write_video
+
+    frames = [np.full((1920, 1920, 3), 40 * i, np.uint8) for i in range(2)]
+    write_video(frames, tmp_path / "v.mp4", 1)
+    out, err = capfd.readouterr()
+    assert (tmp_path / "v.mp4").stat().st_size > 0
+    assert out == "" and err == "", err

@@ -231,6 +231,9 @@ def _encoder(tmp: str, width: int, height: int, fps: int):
         pix_fmt_out="yuv420p",
         macro_block_size=1,
         output_params=["-crf", "23", "-movflags", "+faststart"],
+        # Its warnings (e.g. "not enough frames to estimate rate" at 1 fps) are
+        # not the user's to act on; errors still reach stderr.
+        ffmpeg_log_level="error",
     )
     writer.send(None)
     return writer
