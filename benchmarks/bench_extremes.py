@@ -279,7 +279,7 @@ def fixed_cases() -> list[Case]:
 
 def edge_cases() -> list[Case]:
     """Open-ended ranges at the edge of what is accepted (found by bisection, ~5 s)."""
-    k, circle, small, default = KINDS, CIRCLE, SMALL, DEFAULT
+    k, circle = KINDS, CIRCLE
     out: list[Case] = []
     r_max = edge(lambda r: sub(k, (circle, f"radius = {r!r}, laps = 1, speed = 1.0 }}")), 0.5, 10.0)
     out.append(
@@ -340,23 +340,9 @@ def edge_cases() -> list[Case]:
             note=f"tests_per_task {t_max}: the most the 7200 s body cap accepts",
         )
     )
-    lap_max = edge(
-        lambda n: sub(k, (circle, f"radius = 0.5, laps = {n!r}, speed = 1.0 }}"), (small, default)),
-        1.0,
-        20.0,
-        video=True,
-    )
-    out.append(
-        Case(
-            "video_at_memory_cap_480",
-            sub(k, (circle, f"radius = 0.5, laps = {lap_max!r}, speed = 1.0 }}"), (small, default)),
-            "ok",
-            video=True,
-            heavy=True,
-            note=f"laps {lap_max:.4g} at 480x480, 20 fps: the longest video the 2 GiB "
-            "frame-memory estimate accepts",
-        )
-    )
+    # No edge for the video length: frames stream to the encoder, so a video's
+    # memory does not grow with its length and 20 laps at 480x480 are accepted
+    # (the fixed case laps_cap_video_480).
     return out
 
 
