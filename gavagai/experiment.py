@@ -17,7 +17,7 @@ from gavagai.learning.learner import Demonstration, Learner
 from gavagai.learning.presets import get_learner, make_learner
 from gavagai.perception.channels import observe
 from gavagai.perception.context import ContextEncoder
-from gavagai.teacher.demos import Episode, speech_episode
+from gavagai.teacher.demos import Episode, Percept, speech_episode
 from gavagai.teacher.spec import ExperimentSpec
 
 
@@ -29,15 +29,10 @@ def perceive_demonstrations(episodes: list[Episode], env) -> dict[str, BodyRun]:
     """
     runs = {}
     for ep in episodes:
-        if ep.role != "demo" or "hand" in ep.perceived:
+        if ep.role != "demo" or ep.perceived is not None:
             continue
         run = replay(ep.path_t, ep.path_xy, ep.object, env=env, object_contact=ep.object_contact)
-        ep.perceived = {
-            "t": run.times,
-            "hand": run.hand,
-            "velocity": run.hand_velocity,
-            "object": run.object,
-        }
+        ep.perceived = Percept.of_run(run)
         runs[ep.id] = run
     return runs
 
@@ -49,12 +44,12 @@ def demonstrations(episodes: list[Episode]) -> list[Demonstration]:
         p = ep.perceived
         out.append(
             Demonstration(
-                hand=p["hand"],
-                velocity=p["velocity"],
+                hand=p.hand,
+                velocity=p.velocity,
                 object0=np.asarray(ep.object, float),
                 start=np.asarray(ep.start, float),
-                duration=float(p["t"][-1] - p["t"][0]),
-                object_moved=float(np.linalg.norm(p["object"][-1] - p["object"][0])),
+                duration=float(p.t[-1] - p.t[0]),
+                object_moved=float(np.linalg.norm(p.object[-1] - p.object[0])),
             )
         )
     return out
@@ -163,7 +158,7 @@ def _judge(spec, task, ep: Episode, demos, run: BodyRun) -> dict:
 
     f = get_framing(task.framing)
     same_task = [d for d in demos if d.task == ep.task]
-    framed_demos = [f.states(d.perceived["hand"], d.object, d.start)[:, :2] for d in same_task]
+    framed_demos = [f.states(d.perceived.hand, d.object, d.start)[:, :2] for d in same_task]
     return metrics.reproduction_success(
         task.response,
         ep.start,

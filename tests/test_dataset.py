@@ -9,7 +9,7 @@ import pytest
 
 from gavagai.errors import InputError
 from gavagai.teacher.dataset import load_dataset, save_dataset
-from gavagai.teacher.demos import Episode
+from gavagai.teacher.demos import Episode, Percept
 
 
 def episodes():
@@ -26,12 +26,9 @@ def episodes():
         gesture=rng.normal(size=(50, 2)),
         path_t=t,
         path_xy=np.c_[t, -1.4 + t],
-        perceived={
-            "t": t,
-            "hand": np.c_[t, t],
-            "velocity": np.ones((41, 2)),
-            "object": np.zeros((41, 2)),
-        },
+        perceived=Percept(
+            t=t, hand=np.c_[t, t], velocity=np.ones((41, 2)), object=np.zeros((41, 2))
+        ),
     )
     test = Episode(
         "t000",
@@ -54,7 +51,9 @@ def test_round_trip(tmp_path):
     np.testing.assert_allclose(b.audio, a.audio, atol=0.6 / 32767)  # 16-bit PCM
     np.testing.assert_array_equal(b.path_xy, a.path_xy)
     np.testing.assert_array_equal(b.gesture, a.gesture)
-    np.testing.assert_array_equal(b.perceived["hand"], a.perceived["hand"])
+    for k in Percept.names():
+        np.testing.assert_array_equal(getattr(b.perceived, k), getattr(a.perceived, k))
+    assert back[1].perceived is None
     assert back[1].path_t is None and back[1].role == "test"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 

@@ -303,7 +303,7 @@ def test_a_lasa_gesture_and_a_typed_word_are_stored_as_the_learner_reads_them(tm
     assert answer["record"]["task"] == "flower" and answer["tracking"]["tracking_max"] < 0.01
     again = studio.add_demo(body)["record"]["id"]  # the same request, the same episode
     a, b = load_dataset(tmp_path / "lesson")
-    assert a.gesture.shape[1] == 2 and len(a.gesture) > 10 and a.perceived["hand"].shape[1] == 2
+    assert a.gesture.shape[1] == 2 and len(a.gesture) > 10 and a.perceived.hand.shape[1] == 2
     assert np.array_equal(a.audio, b.audio) and np.array_equal(a.gesture, b.gesture)
     assert np.sqrt(np.mean(a.audio**2)) > 0.01  # the word, spoken
     studio.lesson.delete(again)

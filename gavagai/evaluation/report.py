@@ -335,7 +335,7 @@ def _learner_figures(folder: Path, spec, demos, tests, name: str, res) -> list[s
     truth = [d.task for d in demos]
     order = np.argsort([spec.task_names.index(t) for t in truth], kind="stable")
     framed = {
-        f: [get_framing(f).states(d.perceived["hand"], d.object, d.start) for d in demos]
+        f: [get_framing(f).states(d.perceived.hand, d.object, d.start) for d in demos]
         for f in spec.framings
     }
     maj = majority_tasks(L.labels_, truth)

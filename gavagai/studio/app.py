@@ -125,7 +125,7 @@ class Studio:
         return {
             "record": rec,
             "tracking": tracking,
-            "achieved": np.round(ep.perceived["hand"], 4).tolist(),
+            "achieved": np.round(ep.perceived.hand, 4).tolist(),
         }
 
     def start_test(self, body) -> dict:

@@ -152,7 +152,8 @@ class Lesson:
             if ep.path_t is not None:
                 rec["path"] = f"paths/{ep.id}.npz"
                 arrays = {"t": ep.path_t, "xy": ep.path_xy}
-                arrays.update({f"perceived_{k}": v for k, v in ep.perceived.items()})
+                if ep.perceived is not None:
+                    arrays.update(ep.perceived.arrays())
                 write_bytes_atomic(self.folder / rec["path"], _npz_bytes(**arrays))
             if ep.gesture is not None:
                 rec["gesture"] = f"gestures/{ep.id}.npy"

@@ -20,7 +20,7 @@ import soundfile as sf
 from gavagai.body.physics import MAX_SPEED
 from gavagai.errors import InputError
 from gavagai.teacher import speech
-from gavagai.teacher.demos import Episode
+from gavagai.teacher.demos import Episode, Percept
 
 #: Caps on what one request may hold (docs/studio.md says why each).
 LIMITS = {
@@ -317,12 +317,7 @@ def replay_demonstration(ep: Episode, env) -> dict:
             f"the arm could not follow it: {err.max():.2f} units off at "
             f"{run.times[int(err.argmax())]:.2f} s",
         )
-    ep.perceived = {
-        "t": run.times,
-        "hand": run.hand,
-        "velocity": run.hand_velocity,
-        "object": run.object,
-    }
+    ep.perceived = Percept.of_run(run)
     return {
         "tracking_rms": float(f"{np.sqrt(np.mean(err**2)):.3g}"),
         "tracking_max": float(f"{err.max():.3g}"),

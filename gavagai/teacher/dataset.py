@@ -27,12 +27,11 @@ import numpy as np
 import soundfile as sf
 
 from gavagai.errors import InputError
-from gavagai.teacher.demos import Episode
+from gavagai.teacher.demos import Episode, Percept
 from gavagai.teacher.pathfile import validate_path
 
 FORMAT = "gavagai-demonstrations"
 VERSION = 1
-_PERCEIVED = ("t", "hand", "velocity", "object")
 
 
 def save_dataset(episodes: list[Episode], folder: str | Path) -> Path:
@@ -62,7 +61,8 @@ def save_dataset(episodes: list[Episode], folder: str | Path) -> Path:
             if ep.path_t is not None:
                 rec["path"] = f"paths/{ep.id}.npz"
                 arrays = {"t": ep.path_t, "xy": ep.path_xy}
-                arrays.update({f"perceived_{k}": v for k, v in ep.perceived.items()})
+                if ep.perceived is not None:
+                    arrays.update(ep.perceived.arrays())
                 np.savez_compressed(tmp / rec["path"], **arrays)
             if ep.gesture is not None:
                 rec["gesture"] = f"gestures/{ep.id}.npy"
@@ -206,13 +206,14 @@ def _read_path(ep: Episode, ppath: Path, reachable) -> None:
     with z:
         ep.path_t = _array(z, "t", ppath, (-1,))
         ep.path_xy = _array(z, "xy", ppath, (len(ep.path_t), 2))
-        perceived = [k for k in _PERCEIVED if f"perceived_{k}" in z]
-        if perceived:
+        if any(f"perceived_{k}" in z for k in Percept.names()):
             n = len(_array(z, "perceived_t", ppath, (-1,)))
-            ep.perceived = {
-                k: _array(z, f"perceived_{k}", ppath, (n,) if k == "t" else (n, 2))
-                for k in _PERCEIVED
-            }
+            ep.perceived = Percept(
+                **{
+                    k: _array(z, f"perceived_{k}", ppath, (n,) if k == "t" else (n, 2))
+                    for k in Percept.names()
+                }
+            )
     validate_path(ep.path_t, ep.path_xy, ppath)
     bad = np.flatnonzero(~reachable(ep.path_xy))
     if len(bad):

@@ -13,15 +13,49 @@ changing one task's spec does not change another task's episodes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gavagai.teacher import responses, speech
 from gavagai.teacher.spec import ExperimentSpec, Task
 
+if TYPE_CHECKING:
+    from gavagai.body.run import BodyRun
+
 #: Streams of the seed sequence (the spawn key of each child).
 _ROLE_KEY = {"demo": 0, "test": 1, "speech_episode": 2, "gesture_episode": 3, "shuffle": 4}
+
+
+@dataclass(frozen=True, eq=False)
+class Percept:
+    """What the body did while replaying one demonstration: the learner learns from this.
+
+    ``t`` (T,) seconds; ``hand``, ``velocity`` (T, 2) the hand's position and
+    velocity and ``object`` (T, 2) the object's position, paper units. Frozen: a
+    replay is a fact, and the learner, the report and the dataset read the same one.
+    Stored in a dataset's path file as ``perceived_<field>``, in field order.
+    """
+
+    t: np.ndarray
+    hand: np.ndarray
+    velocity: np.ndarray
+    object: np.ndarray
+
+    @classmethod
+    def of_run(cls, run: BodyRun) -> Percept:
+        """The percept of a body run (:class:`gavagai.body.run.BodyRun`)."""
+        return cls(t=run.times, hand=run.hand, velocity=run.hand_velocity, object=run.object)
+
+    @staticmethod
+    def names() -> tuple[str, ...]:
+        """The field names, in the order the dataset stores them."""
+        return tuple(f.name for f in fields(Percept))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The arrays as a dataset's path file names them (``perceived_t``, ...)."""
+        return {f"perceived_{k}": getattr(self, k) for k in self.names()}
 
 
 @dataclass
@@ -30,7 +64,8 @@ class Episode:
 
     ``task`` is the ground truth, kept for the evaluation only: no learning code
     reads it. ``path_t``/``path_xy`` is the teacher's intended hand path (None for
-    tests); what the body actually did is added by perception (``perceived``).
+    tests); what the body actually did is added by perception (``perceived``, None
+    until the demonstration has been replayed).
     """
 
     id: str
@@ -44,7 +79,7 @@ class Episode:
     path_t: np.ndarray | None = None
     path_xy: np.ndarray | None = None
     object_contact: bool = False
-    perceived: dict[str, np.ndarray] = field(default_factory=dict)
+    perceived: Percept | None = None
 
 
 def rng_for(seed: int, role: str, *key: int) -> np.random.Generator:
