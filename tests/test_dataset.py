@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import struct
+import zipfile
+from io import BytesIO
 
 import numpy as np
 import pytest
@@ -12,7 +15,7 @@ from gavagai.teacher.dataset import load_dataset, save_dataset
 from gavagai.teacher.demos import Episode, Percept
 
 
-def episodes():
+def episodes(sample_rate: int = 22050):
     rng = np.random.default_rng(0)
     t = np.linspace(0, 2, 41)
     demo = Episode(
@@ -22,7 +25,7 @@ def episodes():
         np.array([0.5, 1.5]),
         np.array([0.0, -1.4]),
         rng.uniform(-0.5, 0.5, 8000).astype(np.float32),
-        22050,
+        sample_rate,
         gesture=rng.normal(size=(50, 2)),
         path_t=t,
         path_xy=np.c_[t, -1.4 + t],
@@ -37,7 +40,7 @@ def episodes():
         np.array([0.1, 1.2]),
         np.array([0.1, -1.3]),
         rng.uniform(-0.5, 0.5, 4000).astype(np.float32),
-        22050,
+        sample_rate,
     )
     return [demo, test]
 
@@ -56,6 +59,58 @@ def test_round_trip(tmp_path):
     assert back[1].perceived is None
     assert back[1].path_t is None and back[1].role == "test"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def without_zip_times(data: bytes) -> bytes:
+    """An ``.npz``'s bytes with its members' modification times zeroed.
+
+    ``np.savez_compressed`` stamps each member with the time of writing (2 s
+    resolution); everything else in the file is a function of the arrays.
+    """
+    out = bytearray(data)
+    with zipfile.ZipFile(BytesIO(data)) as z:
+        for info in z.infolist():
+            out[info.header_offset + 10 : info.header_offset + 14] = bytes(4)
+        pos = z.start_dir
+    while out[pos : pos + 4] == b"PK\x01\x02":  # the central directory's entries
+        out[pos + 12 : pos + 16] = bytes(4)
+        n, m, k = struct.unpack("<HHH", out[pos + 28 : pos + 34])
+        pos += 46 + n + m + k
+    return bytes(out)
+
+
+def test_without_zip_times_sees_everything_but_the_time(tmp_path):
+    a, b = BytesIO(), BytesIO()
+    np.savez_compressed(a, x=np.arange(3.0))
+    np.savez_compressed(b, x=np.arange(3.0) + 1)
+    assert without_zip_times(a.getvalue()) != without_zip_times(b.getvalue())
+    stamped = zipfile.ZipFile(BytesIO(a.getvalue())).infolist()[0].date_time
+    assert stamped != (1980, 0, 0, 0, 0, 0)
+    zeroed = zipfile.ZipFile(BytesIO(without_zip_times(a.getvalue()))).infolist()[0]
+    assert zeroed.date_time == (1980, 0, 0, 0, 0, 0)
+
+
+def test_a_lesson_writes_what_save_dataset_writes(tmp_path):
+    """The studio's lesson and ``save_dataset`` make one record and the same file bytes."""
+    from gavagai.studio.lesson import Lesson
+    from gavagai.teacher.speech import SAMPLE_RATE
+
+    eps = episodes(SAMPLE_RATE)
+    save_dataset(eps, tmp_path / "saved")
+    lesson = Lesson(tmp_path / "lesson")
+    for ep in eps:
+        lesson.add(ep, {"word": "x"})
+    saved = json.loads((tmp_path / "saved" / "manifest.json").read_text())
+    taught = json.loads((tmp_path / "lesson" / "manifest.json").read_text())
+    assert [r.pop("studio") for r in taught["records"]] == [{"word": "x"}] * 2
+    assert taught == saved
+    files = [p.relative_to(tmp_path / "saved") for p in (tmp_path / "saved").rglob("*.*")]
+    assert len(files) == 5  # manifest, two wavs, one path, one gesture
+    for rel in files:
+        a, b = ((tmp_path / d / rel).read_bytes() for d in ("saved", "lesson"))
+        if rel.suffix == ".npz":
+            a, b = without_zip_times(a), without_zip_times(b)
+        assert a == b or rel.name == "manifest.json", rel
 
 
 @pytest.mark.parametrize(

@@ -15,43 +15,27 @@ made by the server (``d000``, ``t000``, ...), never taken from a request.
 
 from __future__ import annotations
 
-import io
 import json
 import re
 import threading
 from pathlib import Path
 
 import numpy as np
-import soundfile as sf
 
 from gavagai.errors import InputError
 from gavagai.io import write_bytes_atomic, write_text_atomic
-from gavagai.teacher.dataset import FORMAT, VERSION, load_dataset
+from gavagai.teacher.dataset import (
+    FORMAT,
+    MEMBERS,
+    episode_record,
+    load_dataset,
+    manifest_text,
+)
+from gavagai.teacher.dataset import wav_bytes as wav_bytes  # the page's audio (app.py)
 from gavagai.teacher.demos import Episode
 from gavagai.teacher.speech import SAMPLE_RATE
 
-MEMBERS = ("audio", "paths", "gestures")
 _ID = re.compile(r"([dt])(\d{3,6})")
-
-
-def wav_bytes(wave: np.ndarray, sample_rate: int = SAMPLE_RATE) -> bytes:
-    """Mono 16-bit PCM WAV of a float wave in [-1, 1] (what the dataset stores)."""
-    pcm = np.round(np.clip(wave, -1, 1) * 32767).astype(np.int16)
-    buf = io.BytesIO()
-    sf.write(buf, pcm, sample_rate, subtype="PCM_16", format="WAV")
-    return buf.getvalue()
-
-
-def _npz_bytes(**arrays: np.ndarray) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
-
-
-def _npy_bytes(a: np.ndarray) -> bytes:
-    buf = io.BytesIO()
-    np.save(buf, np.asarray(a, float))
-    return buf.getvalue()
 
 
 class Lesson:
@@ -119,13 +103,8 @@ class Lesson:
         return f"{prefix}{max(used, default=-1) + 1:03d}"
 
     def _write_manifest(self) -> None:
-        manifest = {
-            "format": FORMAT,
-            "version": VERSION,
-            "sample_rate": SAMPLE_RATE,
-            "records": self.records,
-        }
-        write_text_atomic(self.folder / "manifest.json", json.dumps(manifest, indent=1))
+        text = manifest_text(self.records, SAMPLE_RATE)
+        write_text_atomic(self.folder / "manifest.json", text)
         self.revision += 1
 
     def add(self, ep: Episode, studio: dict) -> dict:
@@ -136,28 +115,10 @@ class Lesson:
         """
         with self.lock:
             ep.id = self._next_id(ep.role)
-            rec = {
-                "id": ep.id,
-                "role": ep.role,
-                "task": ep.task,
-                "object": [float(v) for v in ep.object],
-                "start": [float(v) for v in ep.start],
-                "object_contact": bool(ep.object_contact),
-                "audio": f"audio/{ep.id}.wav",
-                "path": None,
-                "gesture": None,
-                "studio": studio,
-            }
-            write_bytes_atomic(self.folder / rec["audio"], wav_bytes(ep.audio, ep.sample_rate))
-            if ep.path_t is not None:
-                rec["path"] = f"paths/{ep.id}.npz"
-                arrays = {"t": ep.path_t, "xy": ep.path_xy}
-                if ep.perceived is not None:
-                    arrays.update(ep.perceived.arrays())
-                write_bytes_atomic(self.folder / rec["path"], _npz_bytes(**arrays))
-            if ep.gesture is not None:
-                rec["gesture"] = f"gestures/{ep.id}.npy"
-                write_bytes_atomic(self.folder / rec["gesture"], _npy_bytes(ep.gesture))
+            rec, files = episode_record(ep)
+            rec["studio"] = studio
+            for rel, data in files.items():
+                write_bytes_atomic(self.folder / rel, data)
             self.records.append(rec)
             try:
                 self._write_manifest()

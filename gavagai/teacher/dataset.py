@@ -17,6 +17,7 @@ own demonstrations (their WAV files and hand paths) by writing this layout.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import shutil
@@ -29,9 +30,76 @@ import soundfile as sf
 from gavagai.errors import InputError
 from gavagai.teacher.demos import Episode, Percept
 from gavagai.teacher.pathfile import validate_path
+from gavagai.teacher.speech import SAMPLE_RATE
 
 FORMAT = "gavagai-demonstrations"
 VERSION = 1
+
+
+#: The member folders: what the microphone heard, the hand paths, the gestures.
+MEMBERS = ("audio", "paths", "gestures")
+
+
+def wav_bytes(wave: np.ndarray, sample_rate: int = SAMPLE_RATE) -> bytes:
+    """Mono 16-bit PCM WAV of a float wave in [-1, 1] (what the dataset stores)."""
+    pcm = np.round(np.clip(wave, -1, 1) * 32767).astype(np.int16)
+    buf = io.BytesIO()
+    sf.write(buf, pcm, sample_rate, subtype="PCM_16", format="WAV")
+    return buf.getvalue()
+
+
+def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()
+
+
+def _npy_bytes(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, np.asarray(a, float))
+    return buf.getvalue()
+
+
+def episode_record(ep: Episode) -> tuple[dict, dict[str, bytes]]:
+    """``ep``'s manifest record and its member files' bytes, by path relative to the folder.
+
+    The one place a record is made: :func:`save_dataset` and the studio's lesson
+    (:mod:`gavagai.studio.lesson`) write the same record and the same bytes for
+    the same episode, so a lesson is a dataset like any other.
+    """
+    rec = {
+        "id": ep.id,
+        "role": ep.role,
+        "task": ep.task,
+        "object": [float(v) for v in ep.object],
+        "start": [float(v) for v in ep.start],
+        "object_contact": bool(ep.object_contact),
+        "audio": f"audio/{ep.id}.wav",
+        "path": None,
+        "gesture": None,
+    }
+    files = {rec["audio"]: wav_bytes(ep.audio, ep.sample_rate)}
+    if ep.path_t is not None:
+        rec["path"] = f"paths/{ep.id}.npz"
+        arrays = {"t": ep.path_t, "xy": ep.path_xy}
+        if ep.perceived is not None:
+            arrays.update(ep.perceived.arrays())
+        files[rec["path"]] = _npz_bytes(arrays)
+    if ep.gesture is not None:
+        rec["gesture"] = f"gestures/{ep.id}.npy"
+        files[rec["gesture"]] = _npy_bytes(ep.gesture)
+    return rec, files
+
+
+def manifest_text(records: list[dict], sample_rate: int | None) -> str:
+    """``manifest.json``'s text for ``records`` (``sample_rate`` None: they differ)."""
+    manifest = {
+        "format": FORMAT,
+        "version": VERSION,
+        "sample_rate": sample_rate,
+        "records": records,
+    }
+    return json.dumps(manifest, indent=1)
 
 
 def save_dataset(episodes: list[Episode], folder: str | Path) -> Path:
@@ -40,41 +108,17 @@ def save_dataset(episodes: list[Episode], folder: str | Path) -> Path:
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}."))
     try:
-        for sub in ("audio", "paths", "gestures"):
+        for sub in MEMBERS:
             (tmp / sub).mkdir()
         records = []
-        rates = {ep.sample_rate for ep in episodes}
         for ep in episodes:
-            rec = {
-                "id": ep.id,
-                "role": ep.role,
-                "task": ep.task,
-                "object": [float(v) for v in ep.object],
-                "start": [float(v) for v in ep.start],
-                "object_contact": bool(ep.object_contact),
-                "audio": f"audio/{ep.id}.wav",
-                "path": None,
-                "gesture": None,
-            }
-            pcm = np.round(np.clip(ep.audio, -1, 1) * 32767).astype(np.int16)
-            sf.write(tmp / rec["audio"], pcm, ep.sample_rate, subtype="PCM_16")
-            if ep.path_t is not None:
-                rec["path"] = f"paths/{ep.id}.npz"
-                arrays = {"t": ep.path_t, "xy": ep.path_xy}
-                if ep.perceived is not None:
-                    arrays.update(ep.perceived.arrays())
-                np.savez_compressed(tmp / rec["path"], **arrays)
-            if ep.gesture is not None:
-                rec["gesture"] = f"gestures/{ep.id}.npy"
-                np.save(tmp / rec["gesture"], ep.gesture)
+            rec, files = episode_record(ep)
+            for rel, data in files.items():
+                (tmp / rel).write_bytes(data)
             records.append(rec)
-        manifest = {
-            "format": FORMAT,
-            "version": VERSION,
-            "sample_rate": rates.pop() if len(rates) == 1 else None,
-            "records": records,
-        }
-        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1))
+        rates = {ep.sample_rate for ep in episodes}
+        sample_rate = rates.pop() if len(rates) == 1 else None
+        (tmp / "manifest.json").write_text(manifest_text(records, sample_rate))
         if folder.exists():
             shutil.rmtree(folder)
         os.replace(tmp, folder)
