@@ -119,7 +119,26 @@ class Reproduction:
     success: dict
 
 
-def evaluate_learner(spec: ExperimentSpec, demos, tests, result: LearnerResult) -> dict:
+@dataclass(frozen=True)
+class LearnerEvaluation:
+    """One learner's grouping, framings and selections scored against the true tasks.
+
+    ``group_tasks`` maps a group (as a string, the JSON key) to its majority task
+    (None: a tie); ``group_framings`` is the framing chosen for each group.
+    """
+
+    grouping: dict
+    framing_accuracy: float
+    framing: dict
+    selection_accuracy: float | None
+    selection_per_task: dict[str, float | None]
+    group_tasks: dict[str, str | None]
+    group_framings: list[str]
+
+
+def evaluate_learner(
+    spec: ExperimentSpec, demos, tests, result: LearnerResult
+) -> LearnerEvaluation:
     """Grouping, framing and selection scores of one learner against the truth."""
     from gavagai.evaluation import metrics
 
@@ -135,15 +154,15 @@ def evaluate_learner(spec: ExperimentSpec, demos, tests, result: LearnerResult) 
         t.name: _mean([c for c, ep in zip(correct, tests, strict=True) if ep.task == t.name])
         for t in spec.tasks
     }
-    return {
-        "grouping": grouping,
-        "framing_accuracy": framing["accuracy"],
-        "framing": framing,
-        "selection_accuracy": _mean(correct),
-        "selection_per_task": per_task,
-        "group_tasks": {str(g): t for g, t in majority.items()},
-        "group_framings": list(L.group_framings_),
-    }
+    return LearnerEvaluation(
+        grouping=grouping,
+        framing_accuracy=framing["accuracy"],
+        framing=framing,
+        selection_accuracy=_mean(correct),
+        selection_per_task=per_task,
+        group_tasks={str(g): t for g, t in majority.items()},
+        group_framings=list(L.group_framings_),
+    )
 
 
 def _mean(values: list) -> float | None:

@@ -8,12 +8,17 @@ the same demonstrations, next to what the paper reports.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gavagai.evaluation.tables import markdown_table
 from gavagai.evaluation.tracking import tracking_markdown
+
+if TYPE_CHECKING:
+    from gavagai.experiment import LearnerEvaluation
 
 #: What the paper reports (section IV), for the side-by-side table.
 PAPER_REPORTS = {
@@ -39,28 +44,102 @@ def _jsonable(x):
     return x
 
 
-def _reproduction_summary(reps, result, group_tasks) -> dict:
-    from gavagai.evaluation import metrics
+@dataclass(frozen=True)
+class RunRecord:
+    """One reproduction as ``report.json`` lists it: the test, the group the learner
+    chose for it (and that group's majority task), and the judgement of the run
+    (:func:`gavagai.evaluation.metrics.reproduction_success`'s dict)."""
 
-    table = metrics.success_table([{"task": r.test.task, **r.success} for r in reps])
-    n_success = sum(bool(r.success["success"]) for r in reps)
-    return {
-        "success_rate": n_success / max(len(reps), 1),
-        "n_success": n_success,
-        "n": len(reps),
-        "per_task": table["per_task"],
-        "runs": [
-            {
-                "test": r.test.id,
-                "task": r.test.task,
-                "group": r.group,
-                "group_task": group_tasks.get(str(r.group)),
-                "framing": result.learner.group_framings_[r.group],
-                **r.success,
-            }
-            for r in reps
-        ],
-    }
+    test: str
+    task: str
+    group: int
+    group_task: str | None
+    framing: str
+    judged: dict
+
+    @classmethod
+    def of(cls, rep, group_framings: list, group_tasks: dict) -> RunRecord:
+        """The record of ``rep`` (:class:`gavagai.experiment.Reproduction`)."""
+        g = rep.group
+        return cls(
+            rep.test.id, rep.test.task, g, group_tasks.get(str(g)), group_framings[g], rep.success
+        )
+
+    @property
+    def success(self) -> bool:
+        return bool(self.judged["success"])
+
+    def to_json(self) -> dict:
+        head = {"test": self.test, "task": self.task, "group": self.group}
+        return {**head, "group_task": self.group_task, "framing": self.framing, **self.judged}
+
+
+@dataclass(frozen=True)
+class ReproductionSummary:
+    """A learner's reproductions: success over all and per task, then every run."""
+
+    runs: list[RunRecord]
+
+    def to_json(self) -> dict:
+        from gavagai.evaluation import metrics
+
+        table = metrics.success_table([{"task": r.task, **r.judged} for r in self.runs])
+        n_success = sum(r.success for r in self.runs)
+        return {
+            "success_rate": n_success / max(len(self.runs), 1),
+            "n_success": n_success,
+            "n": len(self.runs),
+            "per_task": table["per_task"],
+            "runs": [r.to_json() for r in self.runs],
+        }
+
+
+@dataclass(frozen=True)
+class GroupSummary:
+    """One found group (``group`` -1: the demonstrations no group kept)."""
+
+    group: int
+    framing: str | None
+    members: list[str]
+    true_tasks: list[str]
+
+    def to_json(self) -> dict:
+        return {
+            "group": self.group,
+            "framing": self.framing,
+            "members": self.members,
+            "true_tasks": self.true_tasks,
+        }
+
+
+@dataclass(frozen=True)
+class LearnerSection:
+    """One learner's section of ``report.json`` (``learners.<name>``, docs/report.md)."""
+
+    evaluation: LearnerEvaluation
+    groups: list[GroupSummary]
+    reproduction: ReproductionSummary
+    body_failures: dict[str, str]
+    mujoco_warnings: int
+    tracking: dict
+
+    def to_json(self) -> dict:
+        ev = self.evaluation
+        return {
+            "grouping": ev.grouping,
+            "framing_accuracy": ev.framing_accuracy,
+            "framing": ev.framing,
+            "selection_accuracy": ev.selection_accuracy,
+            "selection_per_task": ev.selection_per_task,
+            "groups": [g.to_json() for g in self.groups],
+            "reproduction": self.reproduction.to_json(),
+            "body": {"failures": self.body_failures, "mujoco_warnings": self.mujoco_warnings},
+            "tracking": {
+                "reproduction_rms_mm": self.tracking["overall"].get("position_rms_mm"),
+                "reproduction_max_mm": self.tracking["overall"].get("position_max_mm"),
+                "reproduction": self.tracking,
+            },
+        }
 
 
 #: Version of ``report.json``'s shape (docs/report.md); 2: any number of learners.
@@ -88,13 +167,7 @@ def build_report(spec, demos, tests, results, evals, reps, replays) -> dict:
             "replay": tracking_replay,
         },
         "learners": {
-            name: _learner_section(
-                res,
-                evals[name],
-                reps[name],
-                demos,
-                tracking_report({r.test.id: r.run for r in reps[name] if r.run.failure is None}),
-            )
+            name: learner_section(res, evals[name], reps[name], demos).to_json()
             for name, res in results.items()
         },
         "paper_reports": PAPER_REPORTS.get(spec.name, ""),
@@ -102,50 +175,36 @@ def build_report(spec, demos, tests, results, evals, reps, replays) -> dict:
     return _jsonable(report)
 
 
-def _learner_section(result, ev: dict, reps, demos, tracking: dict) -> dict:
-    return {
-        "grouping": ev["grouping"],
-        "framing_accuracy": ev["framing_accuracy"],
-        "framing": ev["framing"],
-        "selection_accuracy": ev["selection_accuracy"],
-        "selection_per_task": ev["selection_per_task"],
-        "groups": _groups(result, demos),
-        "reproduction": _reproduction_summary(reps, result, ev["group_tasks"]),
-        "body": {
-            "failures": {r.test.id: r.run.failure for r in reps if r.run.failure is not None},
-            "mujoco_warnings": int(sum(r.run.warnings for r in reps)),
-        },
-        "tracking": {
-            "reproduction_rms_mm": tracking["overall"].get("position_rms_mm"),
-            "reproduction_max_mm": tracking["overall"].get("position_max_mm"),
-            "reproduction": tracking,
-        },
-    }
+def learner_section(result, ev: LearnerEvaluation, reps, demos) -> LearnerSection:
+    """The section of one learner (``result``: :class:`gavagai.experiment.LearnerResult`)."""
+    from gavagai.evaluation.tracking import tracking_report
+
+    framings = result.learner.group_framings_
+    return LearnerSection(
+        evaluation=ev,
+        groups=_groups(result, demos),
+        reproduction=ReproductionSummary([RunRecord.of(r, framings, ev.group_tasks) for r in reps]),
+        body_failures={r.test.id: r.run.failure for r in reps if r.run.failure is not None},
+        mujoco_warnings=int(sum(r.run.warnings for r in reps)),
+        tracking=tracking_report({r.test.id: r.run for r in reps if r.run.failure is None}),
+    )
 
 
-def _groups(result, demos) -> list[dict]:
+def _groups(result, demos) -> list[GroupSummary]:
+    """The found groups in order, then the ungrouped demonstrations (if any)."""
     L = result.learner
-    out = []
-    for g in range(L.n_groups_):
-        members = np.flatnonzero(L.labels_ == g)
-        out.append(
-            {
-                "group": g,
-                "framing": L.group_framings_[g],
-                "members": [demos[i].id for i in members],
-                "true_tasks": [demos[i].task for i in members],
-            }
+
+    def summary(g: int, framing, members: np.ndarray) -> GroupSummary:
+        return GroupSummary(
+            g, framing, [demos[i].id for i in members], [demos[i].task for i in members]
         )
+
+    out = [
+        summary(g, L.group_framings_[g], np.flatnonzero(L.labels_ == g)) for g in range(L.n_groups_)
+    ]
     ungrouped = np.flatnonzero(L.labels_ < 0)
     if len(ungrouped):
-        out.append(
-            {
-                "group": -1,
-                "framing": None,
-                "members": [demos[i].id for i in ungrouped],
-                "true_tasks": [demos[i].task for i in ungrouped],
-            }
-        )
+        out.append(summary(-1, None, ungrouped))
     return out
 
 
