@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib as mpl
@@ -378,74 +379,101 @@ def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
     src = "grouped_demonstrations"
     path = _check_png_path(path, src)
     labels, paths, dims = _check_grouping(src, framed, labels, group_framings, group_names)
-    n, n_groups = len(labels), len(group_names)
-    objects = _rows(_array(objects, src, "objects", 2, 2), n, src, "objects")
-    speech = _rows(_array(speech, src, "speech", 2), n, src, "speech")
-    if starts is not None:
-        starts = _rows(_array(starts, src, "starts", 2, 2), n, src, "starts")
-    if gestures is not None:
-        gestures = _rows(_array(gestures, src, "gestures", 2), n, src, "gestures")
-
-    rows = [g for g in range(n_groups) if np.any(labels == g)]
-    empty = [g for g in range(n_groups) if g not in rows]
-    if np.any(labels == -1):
-        rows.append(-1)
-    if not rows:
-        raise _bad(src, "labels", "no demonstrations to draw")
-
-    framing_names = list(framed)
+    objects, speech, starts, gestures = _check_group_contexts(
+        src, len(labels), objects, speech, starts, gestures
+    )
+    rows, empty = _group_rows(src, labels, len(group_names))
     contexts: list[tuple[str, np.ndarray]] = [("speech", speech), ("positions", objects)]
     if gestures is not None:
         contexts.append(("gesture", gestures))
-    lims = {
-        f: _square_limits(np.concatenate([p for p in paths[f] if len(p)] or [np.zeros((0, 2))]))
-        for f in framing_names
-    }
-    pos_lims = _square_limits(objects if starts is None else np.concatenate([objects, starts]))
-    ctx_lims = {name: _context_limits(data) for name, data in contexts if name != "positions"}
+    grid = _GroupGrid.of(paths, dims, contexts, objects, starts)
 
     with _style():
-        fig, axes = _group_grid(len(rows), framing_names, contexts)
-        last = len(rows) - 1
+        fig, axes = _group_grid(len(rows), list(paths), contexts)
         for r, g in enumerate(rows):
-            members = labels == g
-            colour = group_colour(g)
-            chosen = group_framings[g] if g >= 0 else None
             label = UNGROUPED if g < 0 else str(group_names[g])
-            for c, f in enumerate(framing_names):
-                _framing_panel(
-                    axes[r, c],
-                    [paths[f][i] for i in np.flatnonzero(members)],
-                    colour,
-                    lims[f],
-                    f if r or dims[f] <= 2 else f"{f}\n(dims 1-2 of {dims[f]})",
-                    f == chosen,
-                    r == last,
-                )
-                if c == 0:
-                    axes[r, c].set_ylabel(
-                        f"{label}\n({members.sum()} demos)",
-                        fontsize=9.5,
-                        fontweight="bold",
-                        color=colour,
-                    )
-            for k, (name, data) in enumerate(contexts):
-                ax = axes[r, len(framing_names) + k]
-                if name == "positions":
-                    _positions_panel(ax, objects, starts, members, colour, pos_lims, r, r == last)
-                else:
-                    _context_panel(ax, data, members, colour, ctx_lims[name], name)
-                    ax.set_title(
-                        f"{name} context"
-                        + (f"\n(first {min(3, data.shape[1])} comp.)" if r == 0 else ""),
-                        color="0.25",
-                    )
+            chosen = group_framings[g] if g >= 0 else None
+            grid.draw_row(
+                axes[r], r, r == len(rows) - 1, labels == g, group_colour(g), chosen, label
+            )
         head = title or "Demonstrations grouped by the learner"
         sub = "each group in every framing; ★ = framing chosen for the group; ● = start"
         if empty:
             sub += f"; empty groups not shown: {', '.join(str(g) for g in empty)}"
         _suptitle(fig, f"{head}\n{sub}", fontsize=11)
         return _save(fig, path, dpi)
+
+
+def _check_group_contexts(src, n: int, objects, speech, starts, gestures) -> tuple:
+    """The per-demonstration context arrays, checked: (N, 2), (N, k), optional ones None."""
+    objects = _rows(_array(objects, src, "objects", 2, 2), n, src, "objects")
+    speech = _rows(_array(speech, src, "speech", 2), n, src, "speech")
+    if starts is not None:
+        starts = _rows(_array(starts, src, "starts", 2, 2), n, src, "starts")
+    if gestures is not None:
+        gestures = _rows(_array(gestures, src, "gestures", 2), n, src, "gestures")
+    return objects, speech, starts, gestures
+
+
+def _group_rows(src, labels: np.ndarray, n_groups: int) -> tuple[list[int], list[int]]:
+    """The groups drawn (those with members, then -1 if any is ungrouped) and the empty ones."""
+    rows = [g for g in range(n_groups) if np.any(labels == g)]
+    empty = [g for g in range(n_groups) if g not in rows]
+    if np.any(labels == -1):
+        rows.append(-1)
+    if not rows:
+        raise _bad(src, "labels", "no demonstrations to draw")
+    return rows, empty
+
+
+@dataclass(frozen=True)
+class _GroupGrid:
+    """What every row of the grouped-demonstrations figure is drawn from: the paths per
+    framing, the context columns, and the windows all rows share."""
+
+    paths: dict[str, list[np.ndarray]]
+    dims: dict[str, int]
+    contexts: list[tuple[str, np.ndarray]]
+    objects: np.ndarray
+    starts: np.ndarray | None
+    lims: dict[str, tuple]
+    pos_lims: tuple
+    ctx_lims: dict[str, list]
+
+    @classmethod
+    def of(cls, paths, dims, contexts, objects, starts) -> _GroupGrid:
+        none = [np.zeros((0, 2))]
+        lims = {
+            f: _square_limits(np.concatenate([p for p in ps if len(p)] or none))
+            for f, ps in paths.items()
+        }
+        pos = objects if starts is None else np.concatenate([objects, starts])
+        ctx_lims = {name: _context_limits(data) for name, data in contexts if name != "positions"}
+        return cls(paths, dims, contexts, objects, starts, lims, _square_limits(pos), ctx_lims)
+
+    def draw_row(self, axes, r: int, last: bool, members, colour, chosen, label: str) -> None:
+        """Row ``r``: the group's members in every framing, then its context columns."""
+        for c, f in enumerate(self.paths):
+            name = f if r or self.dims[f] <= 2 else f"{f}\n(dims 1-2 of {self.dims[f]})"
+            shown = [self.paths[f][i] for i in np.flatnonzero(members)]
+            _framing_panel(axes[c], shown, colour, self.lims[f], name, f == chosen, last)
+            if c == 0:
+                axes[c].set_ylabel(
+                    f"{label}\n({members.sum()} demos)",
+                    fontsize=9.5,
+                    fontweight="bold",
+                    color=colour,
+                )
+        for k, (name, data) in enumerate(self.contexts):
+            ax = axes[len(self.paths) + k]
+            if name == "positions":
+                _positions_panel(
+                    ax, self.objects, self.starts, members, colour, self.pos_lims, r, last
+                )
+                continue
+            _context_panel(ax, data, members, colour, self.ctx_lims[name], name)
+            first = f"\n(first {min(3, data.shape[1])} comp.)" if r == 0 else ""
+            ax.set_title(f"{name} context{first}", color="0.25")
 
 
 def _check_grouping(src, framed, labels, group_framings, group_names):
@@ -545,6 +573,20 @@ def _positions_panel(ax, objects, starts, members, colour, lims, r: int, bottom:
 
 
 # ------------------------------------------------------------------ figure 8
+def _membership_axes(ax, m: np.ndarray, order: np.ndarray) -> None:
+    """Demonstration indices along x, groups along y (grey: no member's likely home)."""
+    n_groups, n = m.shape
+    ax.set_xticks(np.arange(n))
+    ax.set_xticklabels([str(i) for i in order], fontsize=6.5, rotation=90 if n > 20 else 0)
+    ax.set_xlabel("demonstration (index; sorted by true task)")
+    ax.set_yticks(np.arange(n_groups))
+    ax.set_yticklabels([f"g{g}" for g in range(n_groups)], fontsize=6.5 if n_groups > 20 else 7.5)
+    for g, tick in enumerate(ax.get_yticklabels()):
+        if m[g].max() < 0.5:
+            tick.set_color("0.65")  # no demonstration has this group as a likely home
+    ax.set_ylabel("group (grey: no membership ≥ 0.5)")
+
+
 @deferrable
 def membership_matrix(
     path: str | os.PathLike,
@@ -593,17 +635,7 @@ def membership_matrix(
         )
         for _, lo, _hi in blocks[1:]:
             ax.axvline(lo - 0.5, color="0.3", lw=1.0)
-        ax.set_xticks(np.arange(n))
-        ax.set_xticklabels([str(i) for i in order], fontsize=6.5, rotation=90 if n > 20 else 0)
-        ax.set_xlabel("demonstration (index; sorted by true task)")
-        ax.set_yticks(np.arange(n_groups))
-        ax.set_yticklabels(
-            [f"g{g}" for g in range(n_groups)], fontsize=6.5 if n_groups > 20 else 7.5
-        )
-        for g, tick in enumerate(ax.get_yticklabels()):
-            if m[g].max() < 0.5:
-                tick.set_color("0.65")  # no demonstration has this group as a likely home
-        ax.set_ylabel("group (grey: no membership ≥ 0.5)")
+        _membership_axes(ax, m, order)
         top = ax.secondary_xaxis("top")
         top.set_xticks([(lo + hi - 1) / 2 for _, lo, hi in blocks])
         top.set_xticklabels([lab for lab, _, _ in blocks], fontweight="bold")
@@ -647,27 +679,12 @@ def affinity_matrix(
     """
     src = "affinity_matrix"
     path = _check_png_path(path, src)
-    d = _array(delta, src, "delta", 3)
-    n_f, n, n2 = d.shape
-    if n != n2:
-        raise _bad(src, "delta", f"last two axes must be equal, got {d.shape}")
-    if len(framings) != n_f:
-        raise _bad(src, "framings", f"expected {n_f} names (one per slice of delta)")
-    if len(labels_true) != n:
-        raise _bad(src, "labels_true", f"expected {n} labels")
-    order = _permutation(order, n, src)
-    d = d[:, order][:, :, order]
-    sorted_labels = np.array([str(labels_true[i]) for i in order])
+    d, sorted_labels = _sorted_distances(src, delta, framings, order, labels_true)
+    n_f, n = d.shape[:2]
     colours = label_colours(list(sorted_labels))
     blocks = _blocks(list(sorted_labels))
     good = np.isfinite(d) & (d > 0)
-    if good.any():
-        vmax = float(d[good].max())
-        vmin = max(float(d[good].min()), vmax * 1e-6)
-        if vmin >= vmax:
-            vmin = vmax / 10
-    else:
-        vmin, vmax = 1e-3, 1.0
+    vmin, vmax = _distance_range(d[good])
     norm = LogNorm(vmin=vmin, vmax=vmax)
     cmap = mpl.colormaps["viridis_r"].with_extremes(bad=(0.9, 0.9, 0.9))
     same = sorted_labels[:, None] == sorted_labels[None, :]
@@ -689,49 +706,83 @@ def affinity_matrix(
         )
         axes = [fig.add_subplot(n_rows, n_cols, i + 1) for i in range(n_f)]
         for f, ax in enumerate(axes):
-            shown = np.ma.masked_where(~good[f], d[f])
-            im = ax.imshow(shown, cmap=cmap, norm=norm, interpolation="nearest")
-            for _, lo, _hi in blocks[1:]:
-                ax.axvline(lo - 0.5, color="w", lw=0.8)
-                ax.axhline(lo - 0.5, color="w", lw=0.8)
-            centres = [(lo + hi - 1) / 2 for _, lo, hi in blocks]
-            ax.set_xticks(centres)
-            ax.set_xticklabels([lab for lab, _, _ in blocks], fontweight="bold")
-            ax.set_yticks(centres)
-            ax.set_yticklabels([lab for lab, _, _ in blocks], fontweight="bold")
-            for tick in [*ax.get_xticklabels(), *ax.get_yticklabels()]:
-                tick.set_color(colours[tick.get_text()])
+            im = ax.imshow(
+                np.ma.masked_where(~good[f], d[f]), cmap=cmap, norm=norm, interpolation="nearest"
+            )
+            _task_blocks(ax, blocks, colours)
             within = d[f][same & off_diag & np.isfinite(d[f])]
             between = d[f][~same & np.isfinite(d[f])]
-
-            def _med(a):
-                return f"{np.median(a):.2g}" if len(a) else "–"
-
             ax.set_title(
-                f"{framings[f]}\nmedian Δ within task {_med(within)}, between {_med(between)}"
+                f"{framings[f]}\nmedian Δ within task {_median(within)}, between {_median(between)}"
             )
             ax.set_xlabel("demonstration (by true task)")
             ax.set_ylabel("demonstration (by true task)")
-        grid = fig.subplotpars
-        cax = fig.add_axes((1 - 1.3 / width, grid.bottom, 0.2 / width, grid.top - grid.bottom))
-        bar = fig.colorbar(im, cax=cax)
-        chance = vmin <= CHANCE_LEVEL <= vmax
-        bar.set_label(
-            "policy distance Δ (rad², log scale; bright = similar)", labelpad=20 if chance else 4
-        )
-        if chance:
-            bar.ax.axhline(CHANCE_LEVEL, color="r", lw=1.2)
-            bar.ax.text(
-                1.6,
-                CHANCE_LEVEL,
-                "chance",
-                color="r",
-                fontsize=7,
-                transform=bar.ax.get_yaxis_transform(),
-                va="center",
-            )
+        _distance_colorbar(fig, im, width, vmin, vmax)
         _suptitle(fig, title or "Policy distance between demonstrations, per framing")
         return _save(fig, path, dpi)
+
+
+def _sorted_distances(src, delta, framings, order, labels_true) -> tuple[np.ndarray, np.ndarray]:
+    """``delta`` checked and permuted by ``order`` on both axes, and the labels in that order."""
+    d = _array(delta, src, "delta", 3)
+    n_f, n, n2 = d.shape
+    if n != n2:
+        raise _bad(src, "delta", f"last two axes must be equal, got {d.shape}")
+    if len(framings) != n_f:
+        raise _bad(src, "framings", f"expected {n_f} names (one per slice of delta)")
+    if len(labels_true) != n:
+        raise _bad(src, "labels_true", f"expected {n} labels")
+    order = _permutation(order, n, src)
+    return d[:, order][:, :, order], np.array([str(labels_true[i]) for i in order])
+
+
+def _distance_range(values: np.ndarray) -> tuple[float, float]:
+    """The log colour scale's range: the positive finite distances, at most 10^6 wide."""
+    if not len(values):
+        return 1e-3, 1.0
+    vmax = float(values.max())
+    vmin = max(float(values.min()), vmax * 1e-6)
+    return (vmax / 10 if vmin >= vmax else vmin), vmax
+
+
+def _median(a: np.ndarray) -> str:
+    return f"{np.median(a):.2g}" if len(a) else "–"
+
+
+def _task_blocks(ax, blocks, colours) -> None:
+    """White lines between the true tasks' blocks; each block's task as its tick label."""
+    for _, lo, _hi in blocks[1:]:
+        ax.axvline(lo - 0.5, color="w", lw=0.8)
+        ax.axhline(lo - 0.5, color="w", lw=0.8)
+    centres = [(lo + hi - 1) / 2 for _, lo, hi in blocks]
+    ax.set_xticks(centres)
+    ax.set_xticklabels([lab for lab, _, _ in blocks], fontweight="bold")
+    ax.set_yticks(centres)
+    ax.set_yticklabels([lab for lab, _, _ in blocks], fontweight="bold")
+    for tick in [*ax.get_xticklabels(), *ax.get_yticklabels()]:
+        tick.set_color(colours[tick.get_text()])
+
+
+def _distance_colorbar(fig: Figure, im, width: float, vmin: float, vmax: float) -> None:
+    """The shared colour bar right of the grid, the chance level marked when in range."""
+    grid = fig.subplotpars
+    cax = fig.add_axes((1 - 1.3 / width, grid.bottom, 0.2 / width, grid.top - grid.bottom))
+    bar = fig.colorbar(im, cax=cax)
+    chance = vmin <= CHANCE_LEVEL <= vmax
+    bar.set_label(
+        "policy distance Δ (rad², log scale; bright = similar)", labelpad=20 if chance else 4
+    )
+    if chance:
+        bar.ax.axhline(CHANCE_LEVEL, color="r", lw=1.2)
+        bar.ax.text(
+            1.6,
+            CHANCE_LEVEL,
+            "chance",
+            color="r",
+            fontsize=7,
+            transform=bar.ax.get_yaxis_transform(),
+            va="center",
+        )
 
 
 # ------------------------------------------------------------------ figure 6 / 10
@@ -805,37 +856,11 @@ def reproductions(
     task_order = [str(t) for t in task_order]
     if not task_order:
         raise _bad(src, "task_order", "no tasks")
-    parsed = []
-    for i, run in enumerate(runs):
-        missing = [k for k in _RUN_KEYS if k not in run]
-        if missing:
-            raise _bad(src, f"runs[{i}]", f"missing keys {missing}")
-        task = str(run["task"])
-        if task not in task_order:
-            raise _bad(src, f"runs[{i}].task", f"{task!r} is not in task_order")
-        ghost = run.get("ghost")
-        parsed.append(
-            {
-                "task": task,
-                "hand": _array(run["hand"], src, f"runs[{i}].hand", 2, 2),
-                "object0": _array(run["object0"], src, f"runs[{i}].object0", 1, 2),
-                "object_final": _array(run["object_final"], src, f"runs[{i}].object_final", 1, 2),
-                "start": _array(run["start"], src, f"runs[{i}].start", 1, 2),
-                "ghost": None if ghost is None else _array(ghost, src, f"runs[{i}].ghost", 2, 2),
-                "selected": str(run["selected"]),
-                "framing": str(run["framing"]),
-                "success": bool(run["success"]),
-            }
-        )
+    parsed = [_parse_run(src, i, run, task_order) for i, run in enumerate(runs)]
     by_task = {t: [r for r in parsed if r["task"] == t] for t in task_order}
     n_cols = max(1, max(len(v) for v in by_task.values()))
     n_rows = len(task_order)
-    pts = [np.zeros((0, 2))]
-    for r in parsed:
-        pts += [r["hand"], r["object0"][None], r["object_final"][None], r["start"][None]]
-        if r["ghost"] is not None:
-            pts.append(r["ghost"])
-    xlim, ylim = _box_limits(np.concatenate(pts))
+    xlim, ylim = _runs_window(parsed)
     aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
     panel_w = _PANEL_IN
     panel_h = float(np.clip(panel_w * aspect, 1.2, 3.5)) + 0.3
@@ -855,52 +880,95 @@ def reproductions(
             ]
         )
         for row, task in enumerate(task_order):
-            tests = by_task[task]
-            n_ok = sum(r["success"] for r in tests)
-            for col in range(n_cols):
-                ax = axes[row, col]
-                ax.set_xlim(xlim)
-                ax.set_ylim(ylim)
-                ax.set_aspect("equal", adjustable="box")
-                if col == 0:
-                    summary = f"{n_ok}/{len(tests)} ✓" if tests else "no test"
-                    ax.set_ylabel(f"task {task}\n({summary})", fontsize=9.5, fontweight="bold")
-                if row == n_rows - 1:
-                    ax.set_xlabel("x (paper units)")
-                if col >= len(tests):
-                    _empty_panel(ax, col)
-                else:
-                    _reproduction_panel(ax, tests[col], time_cmap, time_norm)
+            bottom = row == n_rows - 1
+            _reproduction_row(
+                axes[row], task, by_task[task], (xlim, ylim), bottom, time_cmap, time_norm
+            )
         fig.colorbar(
             ScalarMappable(norm=time_norm, cmap=time_cmap),
             cax=fig.add_axes((1 - 0.8 / width, 0.25, 0.14 / width, 0.5)),
             label="time (start → end)",
         )
-        handles = [
-            Line2D([], [], marker="^", ls="", color="k", ms=7, label="hand start"),
-            Line2D([], [], marker="o", ls="", color=_OBJECT, mec="k", ms=9, label="object (start)"),
-            Line2D(
-                [],
-                [],
-                marker="o",
-                ls="",
-                mfc="none",
-                mec=_OBJECT,
-                mew=1.6,
-                ms=9,
-                label="object (end, if moved)",
-            ),
-            Line2D([], [], ls="--", color="0.6", label="figure asked for"),
-        ]
-        fig.legend(
-            handles=handles,
-            loc="lower center",
-            bbox_to_anchor=(0.5, 0.04 / height),
-            ncols=4,
-            frameon=False,
-        )
+        _reproductions_legend(fig, height)
         _suptitle(fig, title or "Reproductions in the test phase (robot frame)")
         return _save(fig, path, dpi)
+
+
+def _parse_run(src: str, i: int, run: Mapping, task_order: list[str]) -> dict:
+    """Run ``i`` of :func:`reproductions`, checked, its arrays as float arrays."""
+    missing = [k for k in _RUN_KEYS if k not in run]
+    if missing:
+        raise _bad(src, f"runs[{i}]", f"missing keys {missing}")
+    task = str(run["task"])
+    if task not in task_order:
+        raise _bad(src, f"runs[{i}].task", f"{task!r} is not in task_order")
+    ghost = run.get("ghost")
+    return {
+        "task": task,
+        "hand": _array(run["hand"], src, f"runs[{i}].hand", 2, 2),
+        "object0": _array(run["object0"], src, f"runs[{i}].object0", 1, 2),
+        "object_final": _array(run["object_final"], src, f"runs[{i}].object_final", 1, 2),
+        "start": _array(run["start"], src, f"runs[{i}].start", 1, 2),
+        "ghost": None if ghost is None else _array(ghost, src, f"runs[{i}].ghost", 2, 2),
+        "selected": str(run["selected"]),
+        "framing": str(run["framing"]),
+        "success": bool(run["success"]),
+    }
+
+
+def _runs_window(parsed: list[dict]) -> tuple[tuple, tuple]:
+    """The one robot-frame window every panel shares: all hands, objects, starts, ghosts."""
+    pts = [np.zeros((0, 2))]
+    for r in parsed:
+        pts += [r["hand"], r["object0"][None], r["object_final"][None], r["start"][None]]
+        if r["ghost"] is not None:
+            pts.append(r["ghost"])
+    return _box_limits(np.concatenate(pts))
+
+
+def _reproduction_row(axes, task: str, tests: list[dict], window, bottom: bool, cmap, norm) -> None:
+    """One task's row: its tests' panels, then empty panels up to the widest row."""
+    n_ok = sum(r["success"] for r in tests)
+    for col, ax in enumerate(axes):
+        ax.set_xlim(window[0])
+        ax.set_ylim(window[1])
+        ax.set_aspect("equal", adjustable="box")
+        if col == 0:
+            summary = f"{n_ok}/{len(tests)} ✓" if tests else "no test"
+            ax.set_ylabel(f"task {task}\n({summary})", fontsize=9.5, fontweight="bold")
+        if bottom:
+            ax.set_xlabel("x (paper units)")
+        if col >= len(tests):
+            _empty_panel(ax, col)
+        else:
+            _reproduction_panel(ax, tests[col], cmap, norm)
+
+
+def _reproductions_legend(fig: Figure, height: float) -> None:
+    """The markers' legend along the bottom edge."""
+    handles = [
+        Line2D([], [], marker="^", ls="", color="k", ms=7, label="hand start"),
+        Line2D([], [], marker="o", ls="", color=_OBJECT, mec="k", ms=9, label="object (start)"),
+        Line2D(
+            [],
+            [],
+            marker="o",
+            ls="",
+            mfc="none",
+            mec=_OBJECT,
+            mew=1.6,
+            ms=9,
+            label="object (end, if moved)",
+        ),
+        Line2D([], [], ls="--", color="0.6", label="figure asked for"),
+    ]
+    fig.legend(
+        handles=handles,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 0.04 / height),
+        ncols=4,
+        frameon=False,
+    )
 
 
 # ------------------------------------------------------------------ context views
@@ -1001,6 +1069,20 @@ def _strips(ax, pos, values, labels, cats, colours) -> None:
         )
 
 
+def _channel_axes(ax, name: str, eta: float, cats: list[str], colours, rotated: bool) -> None:
+    """A strip panel's title (its eta^2, bold from 0.5) and its labels' coloured ticks."""
+    eta_s = "–" if not np.isfinite(eta) else f"{eta:.2f}"
+    ax.set_title(
+        f"{name}   η² = {eta_s}",
+        fontweight="bold" if np.isfinite(eta) and eta >= 0.5 else "normal",
+    )
+    ax.set_xticks(np.arange(len(cats)))
+    ax.set_xticklabels(cats, rotation=45 if rotated else 0, fontsize=7)
+    for tick, lab in zip(ax.get_xticklabels(), cats, strict=True):
+        tick.set_color(colours[lab])
+    ax.set_xlim(-0.6, len(cats) - 0.4)
+
+
 @deferrable
 def context_channels(
     path: str | os.PathLike,
@@ -1060,16 +1142,7 @@ def context_channels(
             ax = fig.add_subplot(n_rows, n_cols, j + 1)
             _strips(ax, pos, x[:, j], labels, cats, colours)
             eta = _eta_squared(x[tasks, j], labels[tasks])
-            eta_s = "–" if not np.isfinite(eta) else f"{eta:.2f}"
-            ax.set_title(
-                f"{names[j]}   η² = {eta_s}",
-                fontweight="bold" if np.isfinite(eta) and eta >= 0.5 else "normal",
-            )
-            ax.set_xticks(np.arange(len(cats)))
-            ax.set_xticklabels(cats, rotation=45 if rotated else 0, fontsize=7)
-            for tick, lab in zip(ax.get_xticklabels(), cats, strict=True):
-                tick.set_color(colours[lab])
-            ax.set_xlim(-0.6, len(cats) - 0.4)
+            _channel_axes(ax, names[j], eta, cats, colours, rotated)
         head = title or "Context dimensions by task"
         _suptitle(
             fig,
