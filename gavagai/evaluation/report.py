@@ -70,8 +70,14 @@ class RunRecord:
         return bool(self.judged["success"])
 
     def to_json(self) -> dict:
-        head = {"test": self.test, "task": self.task, "group": self.group}
-        return {**head, "group_task": self.group_task, "framing": self.framing, **self.judged}
+        return {
+            "test": self.test,
+            "task": self.task,
+            "group": self.group,
+            "group_task": self.group_task,
+            "framing": self.framing,
+            **self.judged,
+        }
 
 
 @dataclass(frozen=True)
