@@ -241,7 +241,7 @@ def init_resp(z, n_comp, init_code, uniforms, mean0, cov0, resp, n_lloyd):
     1: k-means++ centres drawn with ``uniforms`` (K,), then nearest-centre labels.
     Either is then refined by up to ``n_lloyd`` k-means rounds.
     """
-    n, d = z.shape
+    n = z.shape[0]
     for i in range(n):
         for k in range(n_comp):
             resp[i, k] = 0.0
@@ -250,40 +250,53 @@ def init_resp(z, n_comp, init_code, uniforms, mean0, cov0, resp, n_lloyd):
             resp[i, 0] = 1.0
         return
     if init_code == 0:
-        jmax = 0
-        for j in range(d):
-            if cov0[j, j] > cov0[jmax, jmax]:
-                jmax = j
-        v = np.empty(d)
-        w = np.empty(d)
-        for j in range(d):
-            v[j] = cov0[j, jmax]
-        for _it in range(50):
-            norm = 0.0
-            for a in range(d):
-                s = 0.0
-                for b in range(d):
-                    s += cov0[a, b] * v[b]
-                w[a] = s
-                norm += s * s
-            norm = np.sqrt(norm)
-            if norm <= 0.0:
-                break
-            for a in range(d):
-                v[a] = w[a] / norm
-        proj = np.empty(n)
-        for i in range(n):
+        _principal_slices(z, n_comp, mean0, cov0, resp)
+    else:
+        _kmeanspp_labels(z, n_comp, uniforms, resp)
+    _lloyd(z, resp, n_lloyd)
+
+
+@numba.njit(cache=True)
+def _principal_slices(z, n_comp, mean0, cov0, resp):
+    """Equal-count slices of ``z`` along the principal axis of ``cov0``."""
+    n, d = z.shape
+    jmax = 0
+    for j in range(d):
+        if cov0[j, j] > cov0[jmax, jmax]:
+            jmax = j
+    v = np.empty(d)
+    w = np.empty(d)
+    for j in range(d):
+        v[j] = cov0[j, jmax]
+    for _it in range(50):
+        norm = 0.0
+        for a in range(d):
             s = 0.0
-            for j in range(d):
-                s += (z[i, j] - mean0[j]) * v[j]
-            proj[i] = s
-        order = np.argsort(proj, kind="mergesort")
-        for r in range(n):
-            k = (r * n_comp) // n
-            resp[order[r], k] = 1.0
-        _lloyd(z, resp, n_lloyd)
-        return
-    # k-means++
+            for b in range(d):
+                s += cov0[a, b] * v[b]
+            w[a] = s
+            norm += s * s
+        norm = np.sqrt(norm)
+        if norm <= 0.0:
+            break
+        for a in range(d):
+            v[a] = w[a] / norm
+    proj = np.empty(n)
+    for i in range(n):
+        s = 0.0
+        for j in range(d):
+            s += (z[i, j] - mean0[j]) * v[j]
+        proj[i] = s
+    order = np.argsort(proj, kind="mergesort")
+    for r in range(n):
+        k = (r * n_comp) // n
+        resp[order[r], k] = 1.0
+
+
+@numba.njit(cache=True)
+def _kmeanspp_labels(z, n_comp, uniforms, resp):
+    """k-means++ centres drawn with ``uniforms``, then nearest-centre labels."""
+    n, d = z.shape
     centres = np.empty(n_comp, dtype=np.int64)
     centres[0] = min(int(uniforms[0] * n), n - 1)
     d2 = np.empty(n)
@@ -328,7 +341,6 @@ def init_resp(z, n_comp, init_code, uniforms, mean0, cov0, resp, n_lloyd):
                 best_d = s
                 best = c
         resp[i, best] = 1.0
-    _lloyd(z, resp, n_lloyd)
 
 
 @numba.njit(cache=True)

@@ -181,7 +181,24 @@ def _limit_tangential(v: np.ndarray, ds: np.ndarray, accel: float) -> np.ndarray
 
 
 def _time_plan(plan: Plan, rng: np.random.Generator, rate_hz: float):
+    """Times and positions of the teacher's hand along ``plan`` at ``rate_hz``.
+
+    The draws from ``rng`` happen in a fixed order (path noise, speed modulation,
+    rise and fall times), so a seed gives the same demonstration."""
     start = plan.points[0].copy()
+    pts, base = _noisy_smooth_points(plan, rng)
+    s = arclength(pts)
+    path = CubicSpline(s, pts, axis=0)
+    v = _speed_profile(plan, rng, path, s, base)
+    theta = _pseudo_time(v, s)
+    times, arc = _bell_timing(plan, rng, theta, s, rate_hz)
+    positions = path(np.clip(arc, 0.0, s[-1]))
+    positions[0] = start
+    return times, positions
+
+
+def _noisy_smooth_points(plan: Plan, rng: np.random.Generator):
+    """The plan resampled, with the hand's slow drift, smoothed, duplicates removed."""
     pts, base = resample(plan.points, STEP, plan.base)
     s = np.linspace(0.0, arclength(pts)[-1], len(pts))
     if plan.noise > 0:
@@ -194,11 +211,18 @@ def _time_plan(plan: Plan, rng: np.random.Generator, rate_hz: float):
     pad = int(4 * plan.sigma / STEP) + 2
     padded = np.pad(pts, ((pad, pad), (0, 0)), mode="reflect", reflect_type="odd")
     pts = gaussian_filter1d(padded, plan.sigma / STEP, axis=0, mode="nearest")[pad:-pad]
-    pts, base = dedupe(pts, base)
-    s = arclength(pts)
-    length = s[-1]
-    path = CubicSpline(s, pts, axis=0)
+    return dedupe(pts, base)
 
+
+def _pseudo_time(v: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Time to reach each arc length ``s`` at speeds ``v`` (trapezoid rule)."""
+    inv = 1.0 / v
+    return np.concatenate([[0.0], np.cumsum(0.5 * (inv[1:] + inv[:-1]) * np.diff(s))])
+
+
+def _speed_profile(plan: Plan, rng: np.random.Generator, path, s, base) -> np.ndarray:
+    """Speed along the path: modulated, slower in turns, within the hand's limits."""
+    length = s[-1]
     d1, d2 = path(s, 1), path(s, 2)
     kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(
         np.linalg.norm(d1, axis=1) ** 3, 1e-12
@@ -209,27 +233,24 @@ def _time_plan(plan: Plan, rng: np.random.Generator, rate_hz: float):
         v = v * (kappa + _KAPPA0) ** (-1.0 / 3.0)
     v = gaussian_filter1d(v, 0.02 / STEP, mode="nearest")
     v = np.maximum(v, 0.1 * np.median(v))
-
-    def pseudo_time(v: np.ndarray) -> np.ndarray:
-        inv = 1.0 / v
-        return np.concatenate([[0.0], np.cumsum(0.5 * (inv[1:] + inv[:-1]) * np.diff(s))])
-
     v_mean = plan.v_mean
     if plan.full_bell:
         # A bell of mean speed v over a length L peaks near 5.8 v^2 / L in
         # acceleration: short reaches are slower (as in Fitts' law). The bell doubles
         # the pseudo-time, so the speed is doubled to keep the mean.
         v_mean = 2.0 * min(v_mean, math.sqrt(_TANGENTIAL_ACCEL * length / 5.8))
-    v = v * v_mean * pseudo_time(v)[-1] / length
+    v = v * v_mean * _pseudo_time(v, s)[-1] / length
     v = v / (1.0 + (v / SPEED_CAP) ** 6) ** (1.0 / 6.0)  # soft cap, smooth in v
     # Hands slow down in tight turns: a soft limit on the centripetal acceleration.
     v_turn = np.sqrt(_LATERAL_ACCEL / np.maximum(kappa, 1e-9))
     v = (v**-4 + v_turn**-4) ** -0.25
     v = _limit_tangential(v, np.diff(s), _TANGENTIAL_ACCEL)
-    v = gaussian_filter1d(v, 0.03 / STEP, mode="nearest")
-    theta = pseudo_time(v)
-    total = theta[-1]
+    return gaussian_filter1d(v, 0.03 / STEP, mode="nearest")
 
+
+def _bell_timing(plan: Plan, rng: np.random.Generator, theta, s, rate_hz: float):
+    """Sample times and the arc length reached at each: a smooth start and stop."""
+    total = theta[-1]
     if plan.full_bell:
         t_up = t_down = total
     else:
@@ -249,10 +270,7 @@ def _time_plan(plan: Plan, rng: np.random.Generator, rate_hz: float):
     th[tail] = total - t_down * _smoothstep_integral(
         np.clip((duration - times[tail]) / t_down, 0, 1)
     )
-    arc = CubicSpline(theta, s)(np.clip(th, 0.0, total))
-    positions = path(np.clip(arc, 0.0, length))
-    positions[0] = start
-    return times, positions
+    return times, CubicSpline(theta, s)(np.clip(th, 0.0, total))
 
 
 # ------------------------------------------------------------------ public API
