@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import struct
 import zipfile
 from io import BytesIO
 
@@ -61,33 +60,18 @@ def test_round_trip(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
-def without_zip_times(data: bytes) -> bytes:
-    """An ``.npz``'s bytes with its members' modification times zeroed.
-
-    ``np.savez_compressed`` stamps each member with the time of writing (2 s
-    resolution); everything else in the file is a function of the arrays.
-    """
-    out = bytearray(data)
+def test_path_files_are_the_same_bytes_on_every_run(tmp_path):
+    """Members carry a fixed date, not the time of writing (``np.savez_compressed``
+    stamps the clock), so a dataset is a function of its episodes alone."""
+    save_dataset(episodes(), tmp_path / "a")
+    data = (tmp_path / "a" / "paths" / "d000.npz").read_bytes()
     with zipfile.ZipFile(BytesIO(data)) as z:
-        for info in z.infolist():
-            out[info.header_offset + 10 : info.header_offset + 14] = bytes(4)
-        pos = z.start_dir
-    while out[pos : pos + 4] == b"PK\x01\x02":  # the central directory's entries
-        out[pos + 12 : pos + 16] = bytes(4)
-        n, m, k = struct.unpack("<HHH", out[pos + 28 : pos + 34])
-        pos += 46 + n + m + k
-    return bytes(out)
-
-
-def test_without_zip_times_sees_everything_but_the_time(tmp_path):
-    a, b = BytesIO(), BytesIO()
-    np.savez_compressed(a, x=np.arange(3.0))
-    np.savez_compressed(b, x=np.arange(3.0) + 1)
-    assert without_zip_times(a.getvalue()) != without_zip_times(b.getvalue())
-    stamped = zipfile.ZipFile(BytesIO(a.getvalue())).infolist()[0].date_time
-    assert stamped != (1980, 0, 0, 0, 0, 0)
-    zeroed = zipfile.ZipFile(BytesIO(without_zip_times(a.getvalue()))).infolist()[0]
-    assert zeroed.date_time == (1980, 0, 0, 0, 0, 0)
+        assert {i.date_time for i in z.infolist()} == {(1980, 1, 1, 0, 0, 0)}
+        assert sorted(z.namelist()) == sorted(
+            f"{k}.npy" for k in ["t", "xy", *(f"perceived_{n}" for n in Percept.names())]
+        )
+    with np.load(BytesIO(data)) as z:  # what numpy reads back
+        np.testing.assert_array_equal(z["perceived_hand"], episodes()[0].perceived.hand)
 
 
 def test_a_lesson_writes_what_save_dataset_writes(tmp_path):
@@ -108,8 +92,6 @@ def test_a_lesson_writes_what_save_dataset_writes(tmp_path):
     assert len(files) == 5  # manifest, two wavs, one path, one gesture
     for rel in files:
         a, b = ((tmp_path / d / rel).read_bytes() for d in ("saved", "lesson"))
-        if rel.suffix == ".npz":
-            a, b = without_zip_times(a), without_zip_times(b)
         assert a == b or rel.name == "manifest.json", rel
 
 
