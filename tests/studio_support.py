@@ -205,13 +205,16 @@ class Mouse:
         await self._send("mouseReleased", x, y, 0)
 
 
-async def _move_along(page, to_page, t: np.ndarray, xy: np.ndarray) -> None:
-    """Press at ``xy[0]``, move along ``xy`` in real time, release at ``xy[-1]``.
+async def _move_along(page, to_page, t: np.ndarray, xy: np.ndarray, rest_s: float = 0.0) -> None:
+    """Press at ``xy[0]``, move along ``xy`` in real time, rest ``rest_s``, release at
+    ``xy[-1]``.
 
     A mouse samples itself: one move every 1 / MOVE_HZ s, stamped with its moment
     and placed where the hand is then. When this process is descheduled for a
     while (a loaded machine), the moves it missed are sent late with their own
-    stamps, as an operating system delivers a mouse's queued samples.
+    stamps, as an operating system delivers a mouse's queued samples. The release
+    is stamped when it is sent: later than ``rest_s`` after the last move on a
+    loaded machine, as a person's release comes when it comes.
     """
     mouse = Mouse(await page.context.new_cdp_session(page))
     await mouse.down(*to_page(xy[0]))
@@ -225,6 +228,7 @@ async def _move_along(page, to_page, t: np.ndarray, xy: np.ndarray) -> None:
             mouse.move(*to_page(p), epoch + ticks[k])
             k += 1
     mouse.move(*to_page(xy[-1]), epoch + t[-1])
+    await asyncio.sleep(max(0.0, t0 + t[-1] + rest_s - time.perf_counter()))
     await mouse.up(*to_page(xy[-1]))
     await mouse.cdp.detach()
 
@@ -255,12 +259,12 @@ async def drag_marker(page, what: str, to) -> None:
         raise AssertionError(f"dragging the {what} to {to} left it at {got}") from exc
 
 
-async def draw_demo(page, t: np.ndarray, xy: np.ndarray) -> str:
+async def draw_demo(page, t: np.ndarray, xy: np.ndarray, rest_s: float = 0.0) -> str:
     """Demonstrate mode: press on the hand start, move the mouse along ``xy`` in real
-    time, release; return the status line once the server has answered."""
+    time, rest ``rest_s``, release; return the status line once the server has answered."""
     await page.check("#mode-demonstrate")
     before = await state(page, "lesson.records.length")
-    await _move_along(page, await _to_page(page), t, xy)
+    await _move_along(page, await _to_page(page), t, xy, rest_s)
     await page.wait_for_function(
         "n => { const c = document.getElementById('status').className;"
         " return c === 'error' || window.studio.state.lesson.records.length > n; }",

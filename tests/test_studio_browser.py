@@ -90,6 +90,12 @@ async def arrange(page, obj, start) -> None:
     await drag_marker(page, "start", start)
 
 
+#: How long the teacher's hand rests before releasing the button, as a person's does
+#: (the page must leave it out: with 0.5 s of rest kept, the squares' reproduction
+#: stops at their first corner).
+REST_BEFORE_RELEASE_S = 0.6
+
+
 async def demonstrate(page, task: str, word: str | None, obj, start, rng=None) -> str:
     await arrange(page, obj, start)
     await set_word(page, word)
@@ -99,7 +105,7 @@ async def demonstrate(page, task: str, word: str | None, obj, start, rng=None) -
     else:
         await page.check("#gesture-none")
     t, xy = hand_path(task, start, obj)
-    return await draw_demo(page, t, xy)
+    return await draw_demo(page, t, xy, REST_BEFORE_RELEASE_S)
 
 
 async def learn(page) -> dict:

@@ -28,7 +28,9 @@ from tests.studio_support import (
     draw_demo,
     launch,
     open_page,
+    polygon_path,
     shot,
+    square_corners,
 )
 
 START, OBJECT = [0.0, -1.4], [0.2, 1.5]
@@ -308,3 +310,36 @@ def test_a_lasa_gesture_and_a_typed_word_are_stored_as_the_learner_reads_them(tm
     assert np.sqrt(np.mean(a.audio**2)) > 0.01  # the word, spoken
     studio.lesson.delete(again)
     assert [ep.id for ep in load_dataset(tmp_path / "lesson")] == ["d000"]
+
+
+def test_the_rests_before_and_after_the_movement_are_left_out(tmp_path):
+    """How long a teacher rests before moving or releasing is not demonstrated: a
+    rest kept at the end of a square teaches "stop at this corner" (the flake of the
+    browser test on a loaded machine, where the release comes late)."""
+    from gavagai.errors import InputError
+    from gavagai.studio.app import Studio
+
+    studio = Studio(tmp_path / "lesson")
+    t, xy = polygon_path(START, square_corners(), laps=1)
+    plain = path_body(t, xy)
+    p = plain["path"]
+    before, after = np.arange(0, 0.5, 0.02), np.arange(0.02, 1.0, 0.02)  # as the page fills rests
+    rested = {
+        **plain,
+        "path": {
+            "t": [*before, *(np.array(p["t"]) + 0.5), *(p["t"][-1] + 0.5 + after)],
+            "xy": [*[START] * len(before), *p["xy"], *[p["xy"][-1]] * len(after)],
+        },
+    }
+    a, b = studio.add_demo(plain), studio.add_demo(rested)
+    assert a["path"]["rest_s"] < 0.05 and b["path"]["rest_s"] == pytest.approx(1.5, abs=0.05)
+    assert b["path"]["samples"] == a["path"]["samples"]
+    with np.load(tmp_path / "lesson" / "paths" / "d000.npz") as za:
+        with np.load(tmp_path / "lesson" / "paths" / "d001.npz") as zb:
+            assert np.allclose(za["t"], zb["t"]) and np.allclose(za["xy"], zb["xy"])
+            assert np.allclose(za["perceived_hand"], zb["perceived_hand"])
+    # a press held for a second with a one-pixel wiggle is no demonstration
+    hold = {"t": list(np.arange(0, 1.0, 0.01)), "xy": [[0.0, -1.4], [0.01, -1.4]] * 50}
+    with pytest.raises(InputError, match="no movement"):
+        studio.add_demo({**plain, "path": hold})
+    assert len(studio.lesson.records) == 2

@@ -116,7 +116,7 @@ class Studio:
     # ------------------------------------------------------------------ actions
     def add_demo(self, body) -> dict:
         ctx = teach.parse_context(body, self.recordings, self.env.physics)
-        t, xy = teach.parse_path(body.get("path"), ctx.start, self.env.physics)
+        t, xy, rest_s = teach.parse_path(body.get("path"), ctx.start, self.env.physics)
         ep = teach.episode(ctx, "demo")
         ep.path_t, ep.path_xy = t, xy
         with self.env_lock:
@@ -125,6 +125,7 @@ class Studio:
         return {
             "record": rec,
             "tracking": tracking,
+            "path": {"samples": len(t), "duration_s": round(float(t[-1]), 3), "rest_s": rest_s},
             "achieved": np.round(ep.perceived["hand"], 4).tolist(),
         }
 

@@ -38,6 +38,7 @@ LIMITS = {
     "max_label_chars": 40,
     "start_tolerance": 0.05,  # units between the path's first point and the hand start
     "max_tracking_error": 0.25,  # units: a replay the arm cannot follow is refused
+    "still": 0.02,  # units (1 mm, about 2 pixels of the page): closer is no movement
     "max_pending_recordings": 16,
 }
 
@@ -227,12 +228,13 @@ def episode(ctx: Context, role: str) -> Episode:
     )
 
 
-def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarray]:
-    """The drawn hand path: times from the pointer events' timestamps, paper units.
+def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarray, float]:
+    """The drawn hand path: times from the pointer events' timestamps, paper units,
+    the movement only (:func:`movement`); and the seconds of rest left out.
 
     Refused when it is not a sampled movement (too few samples, times that do not
-    increase, sampled below 50 Hz), does not begin at the hand start, leaves the
-    arm's reach, or is faster than the arm's hand can move.
+    increase, sampled below 50 Hz, no movement), does not begin at the hand start,
+    leaves the arm's reach, or is faster than the arm's hand can move.
     """
     from gavagai.teacher.pathfile import validate_path
     from gavagai.teacher.workspace import reach_description
@@ -251,6 +253,8 @@ def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarra
         raise InputError(None, "path", "one [x, y] per time")
     t = t - t[0]
     validate_path(t, xy, "path")
+    drawn_s = t[-1]
+    t, xy = movement(t, xy)
     _check_timing(t)
     if np.linalg.norm(xy[0] - start) > LIMITS["start_tolerance"]:
         raise InputError(None, "path.xy[0]", "the movement must begin at the hand start")
@@ -263,7 +267,33 @@ def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarra
             f"out of reach at ({x:.2f}, {y:.2f}), {t[bad[0]]:.2f} s in: {reach_description()}",
         )
     _check_speed(t, xy)
-    return t, xy
+    return t, xy, round(float(drawn_s - t[-1]), 3)
+
+
+def movement(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The path from the last rest sample before the hand moves to its arrival.
+
+    How long the teacher rests before moving or before releasing the button is
+    not part of the demonstration, and the learner must not get it: a rest at the
+    end of a closed figure teaches the policy "stop here" on the figure
+    (measured: three squares drawn with a 0.5 s rest before the release, and the
+    reproduced hand stops at the first corner it reaches, coverage 0.07; 0.2 s
+    rests still pass). On a loaded machine the release event itself comes late,
+    so the rest's length depends on the machine. Samples within ``still`` of the
+    first (last) position are the rest. The end is then held, as the scripted
+    teacher's paths are, up to the next whole control period, so that the
+    body's replay reaches it.
+    """
+    from gavagai.teacher.demos import _whole_periods
+
+    tol = LIMITS["still"]
+    left = np.flatnonzero(np.linalg.norm(xy - xy[0], axis=1) > tol)
+    away = np.flatnonzero(np.linalg.norm(xy - xy[-1], axis=1) > tol)
+    if not len(left) or not len(away):
+        raise InputError(None, "path", f"no movement: the hand stayed within {tol:g} units")
+    first, last = left[0] - 1, away[-1] + 1
+    t, xy = t[first : last + 1] - t[first], xy[first : last + 1]
+    return _whole_periods(t, xy, CONTROL_RATE_HZ)
 
 
 def _check_timing(t: np.ndarray) -> None:

@@ -276,7 +276,8 @@ async function submitDemo(path) {
     const r = await api("POST", "/api/demos", body);
     S.achieved = r.achieved;
     S.selected = r.record.id;
-    status(`Stored ${r.record.id} (${r.record.task}): ${n} samples at ${((n - 1) / secs).toFixed(0)} Hz over ${secs.toFixed(1)} s; the arm followed it within ${r.tracking.tracking_max.toPrecision(2)} units (RMS ${r.tracking.tracking_rms.toPrecision(2)}).`, "ok");
+    const p = r.path, rest = p.rest_s >= 0.05 ? ` (the ${p.rest_s.toFixed(1)} s of rest around it left out)` : "";
+    status(`Stored ${r.record.id} (${r.record.task}): ${p.samples} samples at ${((p.samples - 1) / p.duration_s).toFixed(0)} Hz over ${p.duration_s.toFixed(1)} s of movement${rest}; the arm followed it within ${r.tracking.tracking_max.toPrecision(2)} units (RMS ${r.tracking.tracking_rms.toPrecision(2)}).`, "ok");
     await refresh();
   } catch (err) {
     S.achieved = null;
