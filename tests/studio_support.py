@@ -41,9 +41,10 @@ def free_port() -> int:
 class Server:
     """``gavagai studio --data folder`` in a subprocess, on a free port."""
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, port: int | None = None) -> None:
+        """``port``: that of a server stopped before (a restart the open pages see)."""
         self.folder = Path(folder)
-        self.port = free_port()
+        self.port = port or free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.proc: subprocess.Popen | None = None
 

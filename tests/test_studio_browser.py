@@ -9,7 +9,8 @@ fixed place. Learn must find the groups with the right framings; Test in new
 contexts must reproduce each task, judged by the project's task-success metrics
 (``gavagai.evaluation.metrics``), with the H.264 video playing in the page. The
 lesson must survive a reload and a server restart, and ``gavagai run --dataset``
-must learn from the folder. Screenshots go to renders/studio/.
+must learn from the folder; a reload during Learn and a server killed during Learn
+must leave a page that says where things stand. Screenshots go to renders/studio/.
 """
 
 from __future__ import annotations
@@ -119,6 +120,26 @@ async def learn(page) -> dict:
     return await state(page, "lesson.learned")
 
 
+async def learn_through_a_reload(page) -> dict:
+    """Press Learn and reload the page while it runs: the groups must come without
+    pressing Learn again (the page follows the running job, or sees its result)."""
+    await page.click("#learn-button")
+    await page.wait_for_function(
+        "() => document.getElementById('learn-status').textContent !== 'starting'"
+    )
+    await page.reload()
+    await page.wait_for_selector("body[data-ready='1']")
+    await page.wait_for_function(
+        "() => document.getElementById('learn-state').textContent.startsWith('Learned from')"
+        " || document.getElementById('status').className === 'error'",
+        timeout=180_000,
+    )
+    assert (await page.inner_text("#learn-state")).startswith("Learned"), await page.inner_text(
+        "#status"
+    )
+    return await state(page, "lesson.learned")
+
+
 async def go(page) -> dict:
     """Press Go; return the test's result once its video plays in the page."""
     before = await state(page, "lastTest && window.studio.state.lastTest.test")
@@ -203,7 +224,7 @@ async def teach_and_test_gesture(page, places, rng, out: dict) -> None:
     await page.click("#go")  # the model no longer matches the lesson
     await page.wait_for_function("() => document.getElementById('status').className === 'error'")
     out["stale"] = await page.inner_text("#status")
-    out["learned3"] = await learn(page)
+    out["learned3"] = await learn_through_a_reload(page)
     out["records3"] = await state(page, "lesson.records")
     obj, start = (0.2, 1.6), (0.0, -1.3)
     await arrange(page, obj, start)
@@ -228,15 +249,33 @@ async def teach(tmp_path) -> dict:
         await run_two_tests(page, out)
         await teach_and_test_gesture(page, places, rng, out)
         out["ids_before"] = [r["id"] for r in await state(page, "lesson.records")]
-        server.stop()
-        server = Server(out["folder"]).start()
+        server = await restart_during_learn(page, server, out)
         page = await open_page(browser, server.url)
         out["ids_after"] = [r["id"] for r in await state(page, "lesson.records")]
         out["list_after"] = await page.locator("#demo-list li").count()
+        out["fresh_tab_after_restart"] = await page.inner_text("#learn-state")
         await shot(page, "05_after_restart")
         await browser.close()
     server.stop()
     return out
+
+
+async def restart_during_learn(page, server: Server, out: dict) -> Server:
+    """Press Learn, kill the server while it learns, start it again on the same port:
+    the open page must say what happened and that Learn must run again."""
+    await page.click("#learn-button")
+    await asyncio.sleep(0.5)
+    server.kill()
+    await page.wait_for_function("() => document.getElementById('status').className === 'error'")
+    out["killed_during_learn"] = await page.inner_text("#status")
+    server = Server(out["folder"], port=server.port).start()
+    await page.wait_for_function(
+        "() => document.getElementById('learn-state').textContent.includes('restarted')",
+        timeout=30_000,
+    )
+    out["open_tab_after_restart"] = await page.inner_text("#learn-state")
+    out["open_tab_list"] = await page.locator("#demo-list li").count()
+    return server
 
 
 @pytest.fixture(scope="module")
@@ -295,6 +334,19 @@ def test_a_drawn_gesture_triggers_a_third_task(lesson):
 def test_server_restart_keeps_every_demonstration(lesson):
     assert lesson["ids_after"] == lesson["ids_before"]
     assert lesson["list_after"] == 9
+
+
+def test_a_restart_during_learn_says_learn_must_run_again(lesson):
+    assert (
+        "Learn failed: the server stopped or restarted while it ran"
+        in lesson["killed_during_learn"]
+    )
+    # the open tab: the demonstrations as they were, the model gone, and it says so
+    assert lesson["open_tab_list"] == 9
+    assert "The server restarted" in lesson["open_tab_after_restart"]
+    assert "Press Learn again" in lesson["open_tab_after_restart"]
+    # a tab opened afterwards cannot know of the restart: it says where the model lives
+    assert "Nothing learned in this server run: press Learn" in lesson["fresh_tab_after_restart"]
 
 
 SPEC = """

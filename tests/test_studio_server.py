@@ -102,6 +102,10 @@ def _bad_demos() -> list[tuple[dict | bytes, int, str]]:
         ({**good, "speech": {"kind": "word", "text": ""}}, 422, "speech.text"),
         ({**good, "speech": {"kind": "word", "text": "hi", "voice": "klingon"}}, 422, "klingon"),
         ({**good, "speech": {"kind": "recording", "recording": "r9"}}, 422, "unknown recording"),
+        ({**good, "speech": {"kind": "word", "text": "a\u202eb"}}, 422, "only printable"),
+        ({**good, "speech": {"kind": "word", "text": "a\u0000b"}}, 422, "only printable"),
+        ({**good, "speech": {"kind": "word", "text": "..."}}, 422, "eSpeak NG says nothing"),
+        ({**good, "speech": {"kind": "word", "text": "a", "voice": "en+/etc/x"}}, 422, "voice"),
         ({**good, "gesture": {"kind": "drawn", "points": [[0, 0]] * 3}}, 422, "10-4000 points"),
         ({**good, "gesture": {"kind": "lasa", "shape": "../etc"}}, 422, "unknown LASA shape"),
         ({**good, "label": 7}, 422, "label"),
@@ -164,6 +168,10 @@ def test_every_other_endpoint_refuses_malformed_requests(server):
         assert r.headers["Content-Type"] == "audio/wav" and r.read(4) == b"RIFF"
     assert get("/api/speech?text=")[0] == 422
     assert "klingon" in get("/api/speech?text=hi&voice=klingon")[1]["error"]
+    # a variant name is read as a file: no path may get there
+    assert "not a voice name" in get("/api/speech?text=hi&voice=en%2B%2Fetc%2Fpasswd")[1]["error"]
+    assert "says nothing" in get("/api/speech?text=...")[1]["error"]
+    assert "printable" in get("/api/speech?text=a%0Ab")[1]["error"]
     assert get("/api/jobs/j9999")[0] == 404
     assert get("/api/videos/..%2Fmanifest.json")[0] == 404
     assert get("/api/videos/t000-default.mp4")[0] == 404
@@ -193,13 +201,43 @@ def test_an_out_of_reach_or_too_fast_drag_is_refused_in_the_page(server):
             fast = np.c_[np.linspace(0, 3.0, 50), np.full(50, -1.4)]  # 3 units in 0.4 s
             out.append(await draw_demo(page, t * 0.4, fast))
             out.append(await page.locator("#demo-list li").count())
+            out.append(await hostile_clicks(page))
             await browser.close()
             return out
 
-    reach, fast, listed = asyncio.run(drags())
+    reach, fast, listed, (dblclick, short, held, obj, view) = asyncio.run(drags())
     assert reach.startswith("Refused, nothing stored") and "out of reach at (0.00, -2.7" in reach
     assert fast.startswith("Refused, nothing stored") and "too fast for the arm" in fast
+    assert dblclick == "No movement recorded."
+    assert "the movement lasts 0.1" in short and "0.3-60 s" in short
+    assert held.startswith("Refused, nothing stored") and "no movement" in held
+    # a marker dragged off the canvas stays at its edge, where it can be taken back
+    assert view["x0"] <= obj[0] <= view["x1"] and view["y0"] <= obj[1] <= view["y1"]
     assert listed == 0 and lesson_files(server.folder) == set()
+
+
+async def hostile_clicks(page) -> tuple:
+    """A double-click on the hand start, a flick, a press held still for a second, the
+    object dragged far off the canvas: the status lines and where the object ended."""
+    from tests.studio_support import _to_page
+
+    await page.check("#mode-demonstrate")
+    to_page = await _to_page(page)
+    await page.mouse.dblclick(*to_page(START))
+    await page.wait_for_function("() => document.getElementById('status').className === 'error'")
+    out = [await page.inner_text("#status")]
+    flick = np.c_[np.linspace(0, 0.3, 10), np.full(10, START[1])]
+    out.append(await draw_demo(page, np.linspace(0, 0.1, 10), flick))
+    still = np.c_[np.linspace(0, 0.01, 50), np.full(50, START[1])]  # a one-pixel wiggle
+    out.append(await draw_demo(page, np.linspace(0, 1.0, 50), still))
+    await page.check("#mode-arrange")
+    await page.mouse.move(*to_page(OBJECT))
+    await page.mouse.down()
+    await page.mouse.move(*to_page([30.0, 30.0]), steps=5)
+    await page.mouse.up()
+    out.append(await page.evaluate("window.studio.state.object"))
+    out.append(await page.evaluate("window.studio.state.config.view"))
+    return tuple(out)
 
 
 # --------------------------------------------------------------------------- killed server
@@ -343,3 +381,78 @@ def test_the_rests_before_and_after_the_movement_are_left_out(tmp_path):
     with pytest.raises(InputError, match="no movement"):
         studio.add_demo({**plain, "path": hold})
     assert len(studio.lesson.records) == 2
+
+
+def _learned_studio(folder, plan):
+    """A Studio with one demonstration per entry of ``plan`` ("circle" or "square",
+    each with its word), learned in its job worker."""
+    from gavagai.studio.app import Studio
+
+    studio = Studio(folder)
+    for k, task in enumerate(plan):
+        start = [0.1 * k - 0.1, -1.4]
+        if task == "circle":
+            t, xy = circle_path(start, OBJECT, laps=1.0)
+        else:
+            t, xy = polygon_path(start, square_corners(), laps=1)
+        word = {"kind": "word", "text": {"circle": "flower", "square": "point"}[task]}
+        studio.add_demo(path_body(t, xy, start=start, speech=word, label=task))
+    return studio, _wait(studio, studio.start_learn())
+
+
+def _wait(studio, job: dict) -> dict:
+    j = studio.jobs.get(job["job"])
+    while j.state in ("queued", "running"):
+        time.sleep(0.1)
+    return j.view()
+
+
+def test_learn_with_one_group_or_none_is_an_answer_not_a_crash(tmp_path, capfd):
+    """Two circles and a square: one group (the learner's discriminant cannot select
+    among one); a circle and a square: the default learner finds no group, the
+    paper's one, and Test says which learner can be tested."""
+    from gavagai.errors import InputError
+
+    studio, job = _learned_studio(tmp_path / "one", ["circle", "circle", "square"])
+    assert job["state"] == "done", job
+    only = job["result"]["groups"]["default"][0]
+    assert only["members"] == ["d000", "d001"] and only["trigger"]["only"]
+    ctx = {"object": OBJECT, "start": START, "speech": {"kind": "word", "text": "point"}}
+    test = _wait(studio, studio.start_test(ctx))
+    assert test["state"] == "done" and test["result"]["group"] == 0, test
+    video = studio.video_dir / "t000-default.mp4"
+    assert video.is_file()
+    # deleting the test removes its video: a later test reusing the id must not show it
+    assert studio.delete("t000")["id"] == "t000" and not video.exists()
+    studio.jobs.shutdown()
+
+    studio, job = _learned_studio(tmp_path / "none", ["circle", "square"])
+    assert job["state"] == "done" and job["result"]["groups"]["default"] == [], job
+    with pytest.raises(InputError, match="the default learner found no group in this lesson"):
+        studio.start_test(ctx)
+    assert _wait(studio, studio.start_test({**ctx, "learner": "paper"}))["state"] == "done"
+    assert "Traceback" not in capfd.readouterr().err  # facts about the lesson, not bugs
+    studio.jobs.shutdown()
+
+
+def test_a_demonstration_deleted_during_learn_makes_test_wait_for_learn(tmp_path):
+    from gavagai.errors import InputError
+
+    studio, _ = _learned_studio(tmp_path / "lesson", ["circle", "circle", "square"])
+    job = studio.start_learn()
+    while studio.jobs.get(job["job"]).progress == 0:  # until it has read the lesson
+        time.sleep(0.01)
+    studio.delete("d002")  # while it learns
+    assert _wait(studio, job)["state"] == "done"
+    with pytest.raises(InputError, match="the lesson changed since Learn: press Learn again"):
+        studio.start_test({"object": OBJECT, "start": START})
+    assert [r["id"] for r in studio.lesson.records] == ["d000", "d001"]  # no test stored
+    studio.jobs.shutdown()
+
+
+def test_a_blank_label_is_no_label(tmp_path):
+    from gavagai.studio.app import Studio
+
+    t, xy = circle_path(START, OBJECT, laps=0.5)
+    rec = Studio(tmp_path / "lesson").add_demo(path_body(t, xy, label="   "))["record"]
+    assert rec["task"] == "silent"  # the default, not an empty task name

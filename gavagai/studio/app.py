@@ -106,12 +106,14 @@ class Studio:
             "revision": self.revision(),
             "records": out,
             "learned": learned,
+            "jobs": self.jobs.active(),
         }
 
     def revision(self) -> list:
-        """What changes whenever the lesson or the learned model does (for polling)."""
+        """What changes whenever the lesson or the learned model does (for polling), and
+        the server run (the learned model lives in its memory only)."""
         model = self.jobs.model
-        return [self.lesson.revision, None if model is None else id(model)]
+        return [self.lesson.revision, None if model is None else id(model), self.jobs.run]
 
     # ------------------------------------------------------------------ actions
     def add_demo(self, body) -> dict:
@@ -132,12 +134,21 @@ class Studio:
     def start_test(self, body) -> dict:
         model = self.jobs.model
         if model is None:
-            raise InputError(None, "lesson", "nothing learned yet: press Learn first")
+            raise InputError(
+                None, "lesson", "nothing learned in this server run: press Learn first"
+            )
         if model.version != self.lesson.version:
             raise InputError(None, "lesson", "the lesson changed since Learn: press Learn again")
         learner = body.get("learner", "default") if isinstance(body, dict) else None
         if learner not in jobs_mod.LEARNERS:
             raise InputError(None, "learner", f"expected one of {', '.join(jobs_mod.LEARNERS)}")
+        if learner not in model.results:
+            raise InputError(
+                None,
+                "learner",
+                f"the {learner} learner found no group in this lesson: test with another "
+                "learner, or show each task more often and Learn again",
+            )
         ctx = teach.parse_context(body, self.recordings, self.env.physics)
         ep = teach.episode(ctx, "test")
         self.lesson.add(ep, ctx.notes)
@@ -145,11 +156,23 @@ class Studio:
         def work(job):
             from gavagai.body.env import make_environment
 
+            self._remove_videos(ep.id)  # of a deleted test whose id this one reuses
             if self._test_env is None:
                 self._test_env = make_environment(teach.CONTROL_RATE_HZ)
             return jobs_mod.test_context(job, model, ep, self._test_env, self.video_dir, learner)
 
         return self.jobs.submit("test", work).view() | {"test": ep.id}
+
+    def delete(self, record_id: str) -> dict | None:
+        """Delete one record (undo) and, for a test, its videos."""
+        rec = self.lesson.delete(record_id)
+        if rec is not None and rec.get("role") == "test":
+            self._remove_videos(rec["id"])
+        return rec
+
+    def _remove_videos(self, test_id: str) -> None:
+        for name in jobs_mod.LEARNERS:
+            (self.video_dir / f"{test_id}-{name}.mp4").unlink(missing_ok=True)
 
     def start_learn(self) -> dict:
         def work(job):
@@ -271,14 +294,16 @@ async def pose(request: Request) -> Response:
 async def speak(request: Request) -> Response:
     from gavagai.teacher import speech
 
-    text = request.query_params.get("text", "")
     voice = request.query_params.get("voice", "en")
-    n = teach.LIMITS["max_word_chars"]
-    if not text.strip() or len(text) > n:
-        return _error(InputError(None, "text", f"type a word of 1-{n} characters"))
-    if problem := speech.voice_problem(voice):
+    try:
+        text = teach.word_text(request.query_params.get("text", ""), "text")
+    except InputError as exc:
+        return _error(exc)
+    if problem := teach.voice_problem(voice):
         return _error(InputError(None, "voice", problem))
-    wave = await run_in_threadpool(speech.synthesize, text.strip(), voice=voice)
+    wave = await run_in_threadpool(speech.synthesize, text, voice=voice)
+    if not np.abs(wave).max(initial=0) > 0:
+        return _error(InputError(None, "text", f"eSpeak NG says nothing for {text!r}"))
     return Response(wav_bytes(wave), media_type="audio/wav")
 
 
@@ -295,7 +320,7 @@ async def demos(request: Request) -> Response:
 
 
 async def delete_demo(request: Request) -> Response:
-    rec = await run_in_threadpool(_studio(request).lesson.delete, request.path_params["id"])
+    rec = await run_in_threadpool(_studio(request).delete, request.path_params["id"])
     if rec is None:
         return _error(InputError(None, "id", "no such record"), 404)
     return JSONResponse({"deleted": rec["id"]})

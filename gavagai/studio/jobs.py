@@ -83,10 +83,14 @@ class Jobs:
         self._ids = itertools.count()
         self._lock = threading.Lock()
         self.model: Model | None = None
+        #: Names this server run (its start, in ms): job ids carry it, so a page that
+        #: polls a job of a server since restarted gets "no such job", not another
+        #: job; the page also sees from it that the server restarted.
+        self.run = f"{time.time_ns() // 1_000_000 % 16**8:08x}"
 
     def submit(self, kind: str, work: Callable[[Job], dict]) -> Job:
         with self._lock:
-            job = Job(f"j{next(self._ids):04d}", kind)
+            job = Job(f"j{self.run}-{next(self._ids):04d}", kind)
             self._jobs[job.id] = job
         self._pool.submit(self._run, job, work)
         return job
@@ -105,6 +109,11 @@ class Jobs:
     def get(self, job_id: str) -> Job | None:
         with self._lock:
             return self._jobs.get(job_id)
+
+    def active(self) -> list[dict]:
+        """The jobs queued or running, oldest first (a reloaded page follows them)."""
+        with self._lock:
+            return [j.view() for j in self._jobs.values() if j.state in ("queued", "running")]
 
     def shutdown(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
@@ -132,6 +141,21 @@ def _channel(name: str) -> str:
     return name.split(".")[0].split("@")[0]
 
 
+#: Learn's refusal when no learner found a group.
+NO_GROUP = (
+    "the learners found no group: they group demonstrations that are more alike than "
+    "the lesson's others, so show two tasks or more, each at least twice"
+)
+
+
+def select(learner, contexts: np.ndarray) -> np.ndarray:
+    """The group each context calls for. With one group, that group: the learner's
+    discriminant needs two groups to tell apart (it fails with one)."""
+    if learner.n_groups_ == 1:
+        return np.zeros(len(np.atleast_2d(contexts)), int)
+    return learner.select(contexts)
+
+
 def trigger_of(learner, contexts: np.ndarray, names: list[str], g: int) -> dict:
     """Which part of the perceived context calls for group ``g``, by the learner's own
     selector: each channel (object, start, speech, gesture) alone, every other column
@@ -140,6 +164,8 @@ def trigger_of(learner, contexts: np.ndarray, names: list[str], g: int) -> dict:
     ``g`` for: 1 when that channel alone tells the group apart. ``channels`` lists
     those scoring at least 0.75, best first (a silent task with a gesture has two).
     """
+    if learner.n_groups_ == 1:  # every context calls for it: no part of one triggers it
+        return {"channels": [], "scores": {}, "only": True}
     labels = learner.labels_
     inside = labels == g
     scores = {}
@@ -147,7 +173,7 @@ def trigger_of(learner, contexts: np.ndarray, names: list[str], g: int) -> dict:
         cols = [i for i, n in enumerate(names) if _channel(n) == ch]
         X = np.tile(contexts.mean(0), (len(contexts), 1))
         X[:, cols] = contexts[:, cols]
-        hit = learner.select(X) == g
+        hit = select(learner, X) == g
         others = hit[~inside].mean() if (~inside).any() else 0.0
         scores[ch] = round(float(hit[inside].mean() - others), 3)
     channels = sorted((c for c in scores if scores[c] >= 0.75), key=lambda c: -scores[c])
@@ -155,37 +181,56 @@ def trigger_of(learner, contexts: np.ndarray, names: list[str], g: int) -> dict:
 
 
 def learn_lesson(job: Job, lesson) -> Model:
-    """Both learners on the lesson's demonstrations; the groups as the page shows them."""
+    """Both learners on the lesson's demonstrations; the groups as the page shows them.
+
+    A learner that finds no group has none in the result (Test refuses it); Learn
+    is refused when neither finds one.
+    """
     from gavagai.experiment import learn
 
-    version, episodes = lesson.episodes()
+    with lesson.lock:  # the demonstrations and their notes of one moment
+        version, episodes = lesson.episodes()
+        _, records = lesson.snapshot()
     demos = [ep for ep in episodes if ep.role == "demo"]
     if len(demos) < 2:
         raise InputError(None, "lesson", "show at least two demonstrations before Learn")
-    _, records = lesson.snapshot()
     picked = {(r.get("studio") or {}).get("gesture", {}).get("shape") for r in records} - {None}
     job.message, job.progress = "independent episodes", 0.05
     waves, gestures = _independent_episodes(demos, picked)
     results, groups = {}, {}
     for i, name in enumerate(LEARNERS):
         job.message, job.progress = f"learning ({name} learner)", 0.1 + 0.45 * i
-        r = learn(StudioSettings(), demos, [], name, waves, gestures)
+        try:
+            r = learn(StudioSettings(), demos, [], name, waves, gestures)
+        except RuntimeError as exc:  # the learner's "no group", a fact about the lesson
+            if not str(exc).startswith("the grouping found no group"):
+                raise
+            groups[name] = []
+            continue
         results[name] = r
-        L = r.learner
-        groups[name] = [
-            {
-                "group": g,
-                "framing": L.group_framings_[g],
-                "members": [demos[k].id for k in np.flatnonzero(L.labels_ == g)],
-                "trigger": trigger_of(L, r.demo_contexts, r.encoder.names_, g),
-                "duration_s": round(float(L.durations_[g]), 2),
-            }
-            for g in range(L.n_groups_)
-        ]
-        ungrouped = [demos[k].id for k in np.flatnonzero(L.labels_ < 0)]
-        if ungrouped:
-            groups[name].append({"group": -1, "framing": None, "members": ungrouped})
+        groups[name] = _group_views(r, demos)
+    if not results:
+        raise InputError(None, "lesson", NO_GROUP)
     return Model(version, demos, results, groups)
+
+
+def _group_views(r, demos) -> list[dict]:
+    """One learner's groups: members, framing, trigger, duration; the ungrouped last."""
+    L = r.learner
+    out = [
+        {
+            "group": g,
+            "framing": L.group_framings_[g],
+            "members": [demos[k].id for k in np.flatnonzero(L.labels_ == g)],
+            "trigger": trigger_of(L, r.demo_contexts, r.encoder.names_, g),
+            "duration_s": round(float(L.durations_[g]), 2),
+        }
+        for g in range(L.n_groups_)
+    ]
+    ungrouped = [demos[k].id for k in np.flatnonzero(L.labels_ < 0)]
+    if ungrouped:
+        out.append({"group": -1, "framing": None, "members": ungrouped})
+    return out
 
 
 # --------------------------------------------------------------------------- testing
@@ -197,7 +242,7 @@ def test_context(job: Job, model: Model, ep, env, video_dir: Path, learner: str)
     r = model.results[learner]
     job.message, job.progress = "selecting a group", 0.05
     context = r.encoder.transform([ep])
-    g = int(r.learner.select(context)[0])
+    g = int(select(r.learner, context)[0])
     job.message, job.progress = f"reproducing group {g}", 0.15
     run = reproduce(r.learner, g, ep.start, ep.object, env)
     job.message, job.progress = "rendering the video", 0.5

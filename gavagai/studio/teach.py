@@ -9,6 +9,7 @@ a word or two of audio, a minute of hand movement at most.
 from __future__ import annotations
 
 import io
+import re
 import threading
 import zlib
 from collections import OrderedDict
@@ -149,16 +150,39 @@ def _speech(value, recordings: Recordings, rng) -> tuple[np.ndarray, dict, str]:
     if s["kind"] == "recording":
         wave = recordings.get(s.get("recording"))
         return wave, {"kind": "recording", "duration_s": len(wave) / speech.SAMPLE_RATE}, "recorded"
-    text, voice = s.get("text"), s.get("voice", "en")
-    n = LIMITS["max_word_chars"]
-    if not isinstance(text, str) or not text.strip() or len(text) > n:
-        raise InputError(None, "speech.text", f"type a word of 1-{n} characters")
-    if not isinstance(voice, str) or (problem := speech.voice_problem(voice)):
-        raise InputError(None, "speech.voice", problem or "not a voice name")
-    word = {"text": text.strip(), "voice": voice}
-    audio = speech.utterance(word, speech.Speaker(), rng)
+    text, voice = word_text(s.get("text"), "speech.text"), s.get("voice", "en")
+    if problem := voice_problem(voice):
+        raise InputError(None, "speech.voice", problem)
+    word = {"text": text, "voice": voice}
+    try:
+        audio = speech.utterance(word, speech.Speaker(), rng)
+    except InputError as exc:
+        if exc.field != "wave":
+            raise
+        raise InputError(None, "speech.text", f"eSpeak NG says nothing for {text!r}") from None
     audio = (np.round(np.clip(audio, -1, 1) * 32767) / 32767).astype(np.float32)
-    return audio, {"kind": "word", **word}, text.strip()
+    return audio, {"kind": "word", **word}, text
+
+
+def word_text(value, field: str) -> str:
+    """A typed word: 1-40 printable characters (no control or direction marks), trimmed."""
+    n = LIMITS["max_word_chars"]
+    if not isinstance(value, str) or not value.strip() or len(value) > n:
+        raise InputError(None, field, f"type a word of 1-{n} characters")
+    if not value.isprintable():
+        raise InputError(None, field, f"only printable characters, got {value!r:.60}")
+    return value.strip()
+
+
+_VOICE = re.compile(r"[A-Za-z0-9_-]{1,20}(\+[A-Za-z0-9_-]{1,20})?")
+
+
+def voice_problem(voice) -> str | None:
+    """Why ``voice`` is refused, or None: a language and an optional variant name, each
+    a plain name (eSpeak NG reads a variant as a file: a path must never get there)."""
+    if not isinstance(voice, str) or not _VOICE.fullmatch(voice):
+        return f"not a voice name such as en or en+f2: {voice!r:.40}"
+    return speech.voice_problem(voice)
 
 
 def _gesture(value, rng) -> tuple[np.ndarray | None, dict]:
@@ -203,7 +227,7 @@ def parse_context(body, recordings: Recordings, physics) -> Context:
     if label == "silent" and gest["kind"] != "none":
         label = f"gesture-{gest.get('shape', 'drawn')}"
     given = body.get("label")
-    if given not in (None, ""):
+    if given is not None and not (isinstance(given, str) and not given.strip()):
         n = LIMITS["max_label_chars"]
         if not isinstance(given, str) or len(given) > n or not given.isprintable():
             raise InputError(None, "label", f"a task label is 1-{n} printable characters")

@@ -15,6 +15,8 @@ const S = {
   recording: null, // {id, duration_s} of the last microphone upload
   pad: [], // gesture pad points in [-1, 1], y up
   selected: null,
+  run: null, // the server run the page last saw (the learned model lives in its memory)
+  restarted: false,
 };
 
 const $ = (id) => document.getElementById(id);
@@ -52,14 +54,27 @@ async function api(method, url, body, type) {
     opts.body = type ? body : JSON.stringify(body);
     opts.headers["Content-Type"] = type || "application/json";
   }
-  const resp = await fetch(url, opts);
+  let resp;
+  try {
+    resp = await fetch(url, opts);
+  } catch (err) { // no answer at all: the server is down or restarting
+    throw Object.assign(new Error("the studio server does not answer (is it running?)"), { unreachable: true });
+  }
   const data = await resp.json().catch(() => ({ error: `HTTP ${resp.status}` }));
   if (!resp.ok) throw new Error(data.error || `HTTP ${resp.status}`);
   return data;
 }
+// A job lives in the server's memory: a server stopped or restarted meanwhile loses it.
 async function pollJob(job, bar, label) {
   for (;;) {
-    const j = await api("GET", `/api/jobs/${job}`);
+    let j;
+    try {
+      j = await api("GET", `/api/jobs/${job}`);
+    } catch (err) {
+      const gone = err.unreachable || /no such job/.test(err.message);
+      if (gone) throw new Error("the server stopped or restarted while it ran: start it again if it is down, then run it again");
+      throw err;
+    }
     bar.value = j.progress;
     label.textContent = j.message || j.state;
     if (j.state === "done") return j.result;
@@ -226,8 +241,10 @@ function handAt(d, p) {
 ws.addEventListener("pointermove", (e) => {
   if (!drag) return;
   if (drag.kind === "arrange") {
-    const p = eventPaper(e);
-    S[drag.which] = [p[0] + drag.offset[0], p[1] + drag.offset[1]];
+    const p = eventPaper(e), v = S.config.view;
+    const clamp = (x, lo, hi) => Math.min(hi, Math.max(lo, x));
+    // kept inside the view, so that a marker dragged off the canvas can be taken back
+    S[drag.which] = [clamp(p[0] + drag.offset[0], v.x0, v.x1), clamp(p[1] + drag.offset[1], v.y0, v.y1)];
     draw();
     return;
   }
@@ -260,7 +277,10 @@ async function release(e) {
   await submitDemo(path);
 }
 ws.addEventListener("pointerup", release);
-ws.addEventListener("pointercancel", release);
+ws.addEventListener("pointercancel", () => {
+  if (drag && drag.kind === "demo") status("The browser cancelled the pointer: nothing recorded.", "error");
+  drag = null;
+});
 
 async function submitDemo(path) {
   let body;
@@ -327,6 +347,21 @@ function renderLesson() {
   const tests = S.lesson.records.length - demos.length;
   $("lesson-summary").textContent = `${demos.length} demonstrations, ${tests} tests`;
   renderGroups(S.lesson.learned);
+  renderLearnState(demos.length);
+}
+// Whether Test can run, and why not: the learned model lives in the server's memory
+// only, so a restarted server has the lesson but not what was learned from it.
+function renderLearnState(nDemos) {
+  const el = $("learn-state"), learned = S.lesson.learned;
+  let text, stale = true;
+  if (learned && learned.version === S.lesson.version) {
+    text = "Learned from this lesson: Test is ready."; stale = false;
+  } else if (learned) text = "The lesson changed since Learn: press Learn again before Test.";
+  else if (S.restarted) text = "The server restarted: the demonstrations are as they were, but what Learn made was in its memory only. Press Learn again.";
+  else if (nDemos < 2) text = "Show at least two demonstrations, then press Learn.";
+  else text = "Nothing learned in this server run: press Learn before Test (what Learn makes is kept in the server's memory only, not in the lesson folder).";
+  el.textContent = text;
+  el.className = stale ? "stale" : "";
 }
 function renderGroups(learned) {
   const box = $("groups");
@@ -335,14 +370,16 @@ function renderGroups(learned) {
   const stale = learned.version !== S.lesson.version;
   for (const [name, groups] of Object.entries(learned.groups)) {
     const h = document.createElement("h3");
-    h.textContent = `${name} learner: ${groups.filter((g) => g.group >= 0).length} groups` + (stale ? " (lesson changed since: Learn again)" : "");
+    const n = groups.filter((g) => g.group >= 0).length;
+    h.textContent = `${name} learner: ` + (n ? `${n} group${n > 1 ? "s" : ""}` : "found no group (nothing to test with it)") + (stale ? " (lesson changed since: Learn again)" : "");
     box.appendChild(h);
     for (const g of groups) {
       const div = document.createElement("div");
       div.className = "group";
       div.dataset.learner = name;
       div.dataset.framing = g.framing || "";
-      const trig = g.trigger && g.trigger.channels.length ? `triggered by ${g.trigger.channels.join(" + ")}` : "no one part of the context triggers it";
+      const trig = g.trigger && g.trigger.only ? "the only group: every context calls for it"
+        : g.trigger && g.trigger.channels.length ? `triggered by ${g.trigger.channels.join(" + ")}` : "no one part of the context triggers it";
       div.innerHTML = "<h4></h4><div></div>";
       div.firstChild.textContent = g.group < 0 ? "not grouped" : `group ${g.group}: framing ${g.framing}, ${trig}`;
       div.lastChild.textContent = g.members.map((id) => {
@@ -355,6 +392,12 @@ function renderGroups(learned) {
 }
 async function refresh() {
   S.lesson = await api("GET", "/api/lesson");
+  const run = S.lesson.revision[2];
+  if (S.run && run !== S.run) {
+    S.restarted = true;
+    status("The server restarted: the lesson is as it was; press Learn again before Test.", "error");
+  }
+  S.run = run;
   renderLesson();
   draw();
 }
@@ -465,13 +508,15 @@ pad.addEventListener("pointerup", () => { padDown = false; });
 $("pad-clear").addEventListener("click", () => { S.pad = []; drawPad(); });
 
 // ----------------------------------------------------------------- learn and test
-$("learn-button").addEventListener("click", async () => {
+$("learn-button").addEventListener("click", () => followLearn(null));
+// Start Learn (job null) or follow a Learn already running (after a reload).
+async function followLearn(job) {
   $("learn-button").disabled = true;
   $("learn-status").textContent = "starting";
   status("Learning from the lesson's demonstrations...");
   try {
-    const job = await api("POST", "/api/learn");
-    await pollJob(job.job, $("learn-progress"), $("learn-status"));
+    if (!job) job = (await api("POST", "/api/learn")).job;
+    await pollJob(job, $("learn-progress"), $("learn-status"));
     await refresh();
     $("learn-status").textContent = "learned";
     status("Learned: the groups are below. Set a new context and press Go to test.", "ok");
@@ -481,14 +526,15 @@ $("learn-button").addEventListener("click", async () => {
   } finally {
     $("learn-button").disabled = false;
   }
-});
-$("go").addEventListener("click", async () => {
+}
+$("go").addEventListener("click", () => followTest(null));
+// Start a Test of the context set on the page (job null) or follow one already running.
+async function followTest(job) {
   $("go").disabled = true;
   status("Testing: selecting a group and reproducing it on the body...");
   try {
-    const body = { ...context(), learner: $("test-learner").value };
-    const job = await api("POST", "/api/tests", body);
-    const r = await pollJob(job.job, $("test-progress"), $("test-status"));
+    if (!job) job = (await api("POST", "/api/tests", { ...context(), learner: $("test-learner").value })).job;
+    const r = await pollJob(job, $("test-progress"), $("test-status"));
     S.reproduced = r.hand;
     S.lastTest = r;
     S.drawn = null; S.achieved = null;
@@ -507,7 +553,7 @@ $("go").addEventListener("click", async () => {
   } finally {
     $("go").disabled = false;
   }
-});
+}
 
 // ----------------------------------------------------------------- start
 async function init() {
@@ -521,6 +567,7 @@ async function init() {
   await refresh();
   drawPad();
   status("Arrange the context, then demonstrate.");
+  for (const j of S.lesson.jobs) (j.kind === "learn" ? followLearn : followTest)(j.job); // after a reload
   setTimeout(poll, 1500);
   document.body.dataset.ready = "1";
 }
