@@ -304,8 +304,9 @@ def movement(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     reproduced hand stops at the first corner it reaches, coverage 0.07; 0.2 s
     rests still pass). On a loaded machine the release event itself comes late,
     so the rest's length depends on the machine. Samples within ``still`` of the
-    first (last) position are the rest. The end is then held, as the scripted
-    teacher's paths are, up to the next whole control period, so that the
+    first (last) position are the rest. So the path ends where the hand comes
+    to rest, as the scripted teacher's paths do (``response_path``), and the end
+    is held, as theirs is, up to the next whole control period, so that the
     body's replay reaches it.
     """
     from gavagai.teacher.demos import _whole_periods

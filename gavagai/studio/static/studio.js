@@ -522,6 +522,7 @@ async function followLearn(job) {
     status("Learned: the groups are below. Set a new context and press Go to test.", "ok");
   } catch (err) {
     $("learn-status").textContent = "";
+    $("learn-progress").value = 0;
     status(`Learn failed: ${err.message}`, "error");
   } finally {
     $("learn-button").disabled = false;
@@ -549,6 +550,7 @@ async function followTest(job) {
     await refresh();
   } catch (err) {
     $("test-status").textContent = "";
+    $("test-progress").value = 0;
     status(`Test refused: ${err.message}`, "error");
   } finally {
     $("go").disabled = false;
