@@ -9,6 +9,7 @@ a word or two of audio, a minute of hand movement at most.
 from __future__ import annotations
 
 import io
+import re
 import threading
 import zlib
 from collections import OrderedDict
@@ -38,6 +39,7 @@ LIMITS = {
     "max_label_chars": 40,
     "start_tolerance": 0.05,  # units between the path's first point and the hand start
     "max_tracking_error": 0.25,  # units: a replay the arm cannot follow is refused
+    "still": 0.02,  # units (1 mm, about 2 pixels of the page): closer is no movement
     "max_pending_recordings": 16,
 }
 
@@ -148,16 +150,39 @@ def _speech(value, recordings: Recordings, rng) -> tuple[np.ndarray, dict, str]:
     if s["kind"] == "recording":
         wave = recordings.get(s.get("recording"))
         return wave, {"kind": "recording", "duration_s": len(wave) / speech.SAMPLE_RATE}, "recorded"
-    text, voice = s.get("text"), s.get("voice", "en")
-    n = LIMITS["max_word_chars"]
-    if not isinstance(text, str) or not text.strip() or len(text) > n:
-        raise InputError(None, "speech.text", f"type a word of 1-{n} characters")
-    if not isinstance(voice, str) or (problem := speech.voice_problem(voice)):
-        raise InputError(None, "speech.voice", problem or "not a voice name")
-    word = {"text": text.strip(), "voice": voice}
-    audio = speech.utterance(word, speech.Speaker(), rng)
+    text, voice = word_text(s.get("text"), "speech.text"), s.get("voice", "en")
+    if problem := voice_problem(voice):
+        raise InputError(None, "speech.voice", problem)
+    word = {"text": text, "voice": voice}
+    try:
+        audio = speech.utterance(word, speech.Speaker(), rng)
+    except InputError as exc:
+        if exc.field != "wave":
+            raise
+        raise InputError(None, "speech.text", f"eSpeak NG says nothing for {text!r}") from None
     audio = (np.round(np.clip(audio, -1, 1) * 32767) / 32767).astype(np.float32)
-    return audio, {"kind": "word", **word}, text.strip()
+    return audio, {"kind": "word", **word}, text
+
+
+def word_text(value, field: str) -> str:
+    """A typed word: 1-40 printable characters (no control or direction marks), trimmed."""
+    n = LIMITS["max_word_chars"]
+    if not isinstance(value, str) or not value.strip() or len(value) > n:
+        raise InputError(None, field, f"type a word of 1-{n} characters")
+    if not value.isprintable():
+        raise InputError(None, field, f"only printable characters, got {value!r:.60}")
+    return value.strip()
+
+
+_VOICE = re.compile(r"[A-Za-z0-9_-]{1,20}(\+[A-Za-z0-9_-]{1,20})?")
+
+
+def voice_problem(voice) -> str | None:
+    """Why ``voice`` is refused, or None: a language and an optional variant name, each
+    a plain name (eSpeak NG reads a variant as a file: a path must never get there)."""
+    if not isinstance(voice, str) or not _VOICE.fullmatch(voice):
+        return f"not a voice name such as en or en+f2: {voice!r:.40}"
+    return speech.voice_problem(voice)
 
 
 def _gesture(value, rng) -> tuple[np.ndarray | None, dict]:
@@ -202,7 +227,7 @@ def parse_context(body, recordings: Recordings, physics) -> Context:
     if label == "silent" and gest["kind"] != "none":
         label = f"gesture-{gest.get('shape', 'drawn')}"
     given = body.get("label")
-    if given not in (None, ""):
+    if given is not None and not (isinstance(given, str) and not given.strip()):
         n = LIMITS["max_label_chars"]
         if not isinstance(given, str) or len(given) > n or not given.isprintable():
             raise InputError(None, "label", f"a task label is 1-{n} printable characters")
@@ -227,12 +252,13 @@ def episode(ctx: Context, role: str) -> Episode:
     )
 
 
-def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarray]:
-    """The drawn hand path: times from the pointer events' timestamps, paper units.
+def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarray, float]:
+    """The drawn hand path: times from the pointer events' timestamps, paper units,
+    the movement only (:func:`movement`); and the seconds of rest left out.
 
     Refused when it is not a sampled movement (too few samples, times that do not
-    increase, sampled below 50 Hz), does not begin at the hand start, leaves the
-    arm's reach, or is faster than the arm's hand can move.
+    increase, sampled below 50 Hz, no movement), does not begin at the hand start,
+    leaves the arm's reach, or is faster than the arm's hand can move.
     """
     from gavagai.teacher.pathfile import validate_path
     from gavagai.teacher.workspace import reach_description
@@ -251,6 +277,8 @@ def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarra
         raise InputError(None, "path", "one [x, y] per time")
     t = t - t[0]
     validate_path(t, xy, "path")
+    drawn_s = t[-1]
+    t, xy = movement(t, xy)
     _check_timing(t)
     if np.linalg.norm(xy[0] - start) > LIMITS["start_tolerance"]:
         raise InputError(None, "path.xy[0]", "the movement must begin at the hand start")
@@ -263,7 +291,34 @@ def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarra
             f"out of reach at ({x:.2f}, {y:.2f}), {t[bad[0]]:.2f} s in: {reach_description()}",
         )
     _check_speed(t, xy)
-    return t, xy
+    return t, xy, round(float(drawn_s - t[-1]), 3)
+
+
+def movement(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The path from the last rest sample before the hand moves to its arrival.
+
+    How long the teacher rests before moving or before releasing the button is
+    not part of the demonstration, and the learner must not get it: a rest at the
+    end of a closed figure teaches the policy "stop here" on the figure
+    (measured: three squares drawn with a 0.5 s rest before the release, and the
+    reproduced hand stops at the first corner it reaches, coverage 0.07; 0.2 s
+    rests still pass). On a loaded machine the release event itself comes late,
+    so the rest's length depends on the machine. Samples within ``still`` of the
+    first (last) position are the rest. So the path ends where the hand comes
+    to rest, as the scripted teacher's paths do (``response_path``), and the end
+    is held, as theirs is, up to the next whole control period, so that the
+    body's replay reaches it.
+    """
+    from gavagai.teacher.demos import _whole_periods
+
+    tol = LIMITS["still"]
+    left = np.flatnonzero(np.linalg.norm(xy - xy[0], axis=1) > tol)
+    away = np.flatnonzero(np.linalg.norm(xy - xy[-1], axis=1) > tol)
+    if not len(left) or not len(away):
+        raise InputError(None, "path", f"no movement: the hand stayed within {tol:g} units")
+    first, last = left[0] - 1, away[-1] + 1
+    t, xy = t[first : last + 1] - t[first], xy[first : last + 1]
+    return _whole_periods(t, xy, CONTROL_RATE_HZ)
 
 
 def _check_timing(t: np.ndarray) -> None:
