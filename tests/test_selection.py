@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy import stats
 from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
 
@@ -60,3 +61,15 @@ def test_discriminant_selector_not_outvoted_by_chance_tight_dimension():
     test = np.array([[0.65, 0.5]])  # nearer group 1 in the dimension that matters
     assert DiscriminantSelector().fit(X, g).predict(test)[0] == 1
     assert GaussianSelector().fit(X, g).predict(test)[0] == 0  # the paper's score is outvoted
+
+
+@pytest.mark.parametrize("selector", [GaussianSelector, DiscriminantSelector])
+def test_one_group_is_chosen_for_every_context(selector):
+    """A learner that found one group calls for it whatever the context (scikit-learn's
+    discriminant refuses a single class: the studio met this with two circles)."""
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(6, 4))
+    sel = selector().fit(X, np.array([3, 3, 3, -1, 3, 3]))
+    far = rng.normal(size=(5, 4)) * 100
+    np.testing.assert_array_equal(sel.predict(far), [3] * 5)
+    assert sel.scores(far).shape == (5, 1)

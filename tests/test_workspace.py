@@ -116,8 +116,10 @@ def test_control_rates_in_the_documented_range_load(tmp_path, rate):
     assert load_spec(write(tmp_path, f"control_rate_hz = {rate}\n" + BASE)).control_rate_hz == rate
 
 
-def test_unknown_voice_is_refused_naming_file_and_field(tmp_path):
-    text = BASE.replace('speech = "flower"', 'speech = { text = "flower", voice = "klingon" }')
+@pytest.mark.parametrize("voice", ["klingon", "en+/etc/passwd", "en+../../voices/x"])
+def test_unknown_voice_is_refused_naming_file_and_field(tmp_path, voice):
+    """A variant is a plain name: eSpeak NG would read a variant with a path as a file."""
+    text = BASE.replace('speech = "flower"', f'speech = {{ text = "flower", voice = "{voice}" }}')
     path = write(tmp_path, text)
     with pytest.raises(InputError) as err:
         load_spec(path)

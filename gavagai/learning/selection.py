@@ -87,6 +87,9 @@ class DiscriminantSelector:
         X, g, self.groups_ = _check(contexts, groups)
         self.mean_ = X.mean(0)
         self.scale_ = X.std(0) + 1e-12 * (X.std(0).max() + 1e-300)
+        if len(self.groups_) == 1:  # every context calls for the one group there is
+            self.lda_ = None
+            return self
         self.lda_ = LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto", priors=None)
         # Equal priors: how often a task was demonstrated says nothing about the
         # next context.
@@ -97,12 +100,18 @@ class DiscriminantSelector:
     def scores(self, contexts: np.ndarray) -> np.ndarray:
         """Log score of each group for each context (n, n_groups), up to a constant."""
         X = np.atleast_2d(np.asarray(contexts, float))
+        if self.lda_ is None:
+            return np.zeros((len(X), 1))
         return self.lda_.decision_function((X - self.mean_) / self.scale_).reshape(len(X), -1)
 
     def predict(self, contexts: np.ndarray) -> np.ndarray:
         X = np.atleast_2d(np.asarray(contexts, float))
+        if self.lda_ is None:
+            return np.full(len(X), self.groups_[0])
         return self.lda_.predict((X - self.mean_) / self.scale_)
 
     def posterior(self, contexts: np.ndarray) -> np.ndarray:
         X = np.atleast_2d(np.asarray(contexts, float))
+        if self.lda_ is None:
+            return np.ones((len(X), 1))
         return self.lda_.predict_proba((X - self.mean_) / self.scale_)

@@ -28,6 +28,7 @@ import atexit
 import ctypes
 import functools
 import os
+import re
 import shutil
 import tempfile
 import threading
@@ -198,6 +199,8 @@ def voice_problem(voice: str) -> str | None:
             f"eSpeak NG has no voice {language!r} (voices are language codes or voice "
             "file names such as en, en-us, fr, de; `espeak-ng --voices` lists them)"
         )
+    if variant and not re.fullmatch(r"[A-Za-z0-9_-]+", variant):
+        return f"not a voice variant name: {variant!r} (letters, digits, - and _ only)"
     if variant and variant not in VOICE_VARIANTS and not _variant_file(variant):
         return f"unknown eSpeak NG voice variant {variant!r} (e.g. {', '.join(VOICE_VARIANTS[:3])})"
     return None
