@@ -13,7 +13,8 @@ import numpy as np
 
 from gavagai.body.env import make_environment
 from gavagai.body.run import BodyRun, replay
-from gavagai.learning.learner import Demonstration, Learner
+from gavagai.errors import InputError
+from gavagai.learning.learner import Demonstration, Learner, NoGroupFound
 from gavagai.learning.presets import get_learner, make_learner
 from gavagai.perception.channels import observe
 from gavagai.perception.context import ContextEncoder
@@ -296,7 +297,7 @@ def run_experiment(
         bar.refresh()
         timing["teacher_and_replay"] = time.perf_counter() - t0
         params = {n: (learner_params or {}).get(n, {}) for n in names}
-        results, reps = _learn_and_reproduce(spec, data, params, timing, bar)
+        results, reps = _learn_and_reproduce(spec, data, params, timing, bar, dataset)
         draw = ("figures+videos" if video else "figures") if figures else "nothing"
         report = _write(work, spec, data, results, reps, timing, bar, draw)
         timing["total"] = time.perf_counter() - t0
@@ -306,15 +307,18 @@ def run_experiment(
     return report
 
 
-def _learn_and_reproduce(spec, data: Collected, params: dict[str, dict], timing: dict, bar):
-
+def _learn_and_reproduce(
+    spec, data: Collected, params: dict[str, dict], timing: dict, bar, dataset=None
+):
     t1 = time.perf_counter()
     waves = speech_episode(spec)
     gest_episode = gesture_prototype_episode(spec)
-    results = {
-        n: learn(spec, data.demos, data.tests, n, waves, gest_episode, **kw)
-        for n, kw in params.items()
-    }
+    results = {}
+    for n, kw in params.items():
+        try:
+            results[n] = learn(spec, data.demos, data.tests, n, waves, gest_episode, **kw)
+        except NoGroupFound:
+            raise _no_group(spec, data, n, dataset) from None
     timing["perception_and_learning"] = time.perf_counter() - t1
     for n, r in results.items():
         for k, s in r.timing_s.items():
@@ -325,6 +329,19 @@ def _learn_and_reproduce(spec, data: Collected, params: dict[str, dict], timing:
         reps[n] = reproduce_tests(spec, data.demos, data.tests, r, data.env, bar)
         timing[f"{n}.reproduction"] = time.perf_counter() - t2
     return results, reps
+
+
+def _no_group(spec, data: Collected, name: str, dataset) -> InputError:
+    """The refusal of demonstrations in which a learner found no two alike."""
+    others = [n for n in learner_names(spec) if n != name]
+    hint = f" (`--learner {others[0]}` runs the other learner alone)" if others else ""
+    return InputError(
+        dataset if dataset is not None else spec.source,
+        "demonstrations",
+        f"the {name} learner found no group among {len(data.demos)} demonstrations: it "
+        "groups those more alike than the rest, so each task needs at least two similar "
+        f"ones{hint}",
+    )
 
 
 def _write(work, spec, data: Collected, results, reps, timing, bar, draw: str) -> dict:

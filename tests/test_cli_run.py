@@ -111,3 +111,27 @@ def test_run_from_stored_dataset_gives_same_report(exp1_run, tmp_path):
         for key in ("grouping", "framing_accuracy", "selection_accuracy", "groups"):
             assert a[key] == b[key]
         assert a["reproduction"]["runs"] == b["reproduction"]["runs"]
+
+
+def test_demonstrations_with_nothing_alike_are_refused_in_one_line(tmp_path, capsys):
+    """One demonstration per task: no learner can group them (the studio met this with
+    a circle and a square); the run says so, naming the dataset, and leaves nothing."""
+    import dataclasses
+
+    from gavagai.teacher.dataset import save_dataset
+    from gavagai.teacher.demos import make_episodes
+    from gavagai.teacher.spec import load_spec
+
+    spec = dataclasses.replace(load_spec("experiments/exp1.toml"), tests_per_task=1)
+    demos, tests = make_episodes(spec)
+    one_each = list({d.task: d for d in demos}.values())
+    save_dataset(one_each + tests, tmp_path / "ds")
+    out = tmp_path / "out"
+    argv = ["run", "experiments/exp1.toml", "--dataset", str(tmp_path / "ds"), "--out", str(out)]
+    assert main([*argv, "--no-video", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        f"gavagai: error: {tmp_path / 'ds'}: demonstrations: "
+    )
+    assert "found no group among 5 demonstrations" in err[0]
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["ds"]

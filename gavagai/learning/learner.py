@@ -61,6 +61,11 @@ def framed_track(states: np.ndarray, velocity: np.ndarray, n: int = TRACK_SAMPLE
     return np.stack([np.interp(u, t, s[:, c]) for c in range(s.shape[1])], axis=1)
 
 
+class NoGroupFound(RuntimeError):
+    """The grouping found no two demonstrations alike: a fact about the data (too few
+    demonstrations of each task, or all unlike each other), not a bug."""
+
+
 class Learner:
     """Unsupervised multi-task imitation learner built from parts (scikit-learn style).
 
@@ -143,7 +148,7 @@ class Learner:
         self.group_framings_ = [self.framings[int(i)] for i in self.grouping_.framings_]
         self.memberships_ = getattr(self.grouping_, "memberships_", None)
         if self.n_groups_ == 0:
-            raise RuntimeError("the grouping found no group of similar demonstrations")
+            raise NoGroupFound("the grouping found no group of similar demonstrations")
         selector = copy.deepcopy(self.selector) if self.selector is not None else None
         self.selector_ = (selector or DiscriminantSelector()).fit(contexts, self.labels_)
         self._fit_policies(demos, states, vels)

@@ -187,6 +187,7 @@ def learn_lesson(job: Job, lesson) -> Model:
     is refused when neither finds one.
     """
     from gavagai.experiment import learn
+    from gavagai.learning.learner import NoGroupFound
 
     with lesson.lock:  # the demonstrations and their notes of one moment
         version, episodes = lesson.episodes()
@@ -202,9 +203,7 @@ def learn_lesson(job: Job, lesson) -> Model:
         job.message, job.progress = f"learning ({name} learner)", 0.1 + 0.45 * i
         try:
             r = learn(StudioSettings(), demos, [], name, waves, gestures)
-        except RuntimeError as exc:  # the learner's "no group", a fact about the lesson
-            if not str(exc).startswith("the grouping found no group"):
-                raise
+        except NoGroupFound:  # a fact about the lesson, not a failure
             groups[name] = []
             continue
         results[name] = r
