@@ -25,7 +25,9 @@ runs track at 0.0003 mm and 0.04 mm RMS (tests/test_body_tracking.py).
 The law runs compiled (:func:`_osc_torque`, numba) at every physics step: the
 numpy version (:meth:`OperationalSpaceController.torque_reference`, kept as the
 tests' exact reference) cost 6x more per step and held the controlled physics at
-about 0.1 of raw ``mj_step`` (benchmarks/bench_body.py).
+about 0.1 of raw ``mj_step`` (benchmarks/bench_body.py). The reference state is
+one array (:data:`_XK` ...) so that :func:`_control`, the whole step of the
+controller, runs inside the compiled physics loop (:mod:`gavagai.body.loop`).
 """
 
 from __future__ import annotations
@@ -35,6 +37,11 @@ import numba
 import numpy as np
 
 from gavagai.body.workspace import Workspace
+
+#: Layout of the controller's reference state array: hand position at the
+#: period's start (2), velocity (2), start time, hold time, period, acceleration
+#: impulse (2), whether it is pending (0/1), the velocity before the command (2).
+_XK, _V, _TK, _HOLD, _PERIOD, _AIMP, _PENDING, _VB, _NREF = 0, 2, 4, 5, 6, 7, 9, 10, 12
 
 
 class OperationalSpaceController:
@@ -98,36 +105,65 @@ class OperationalSpaceController:
                 adr = model.M_rowadr[i] + k
                 j = model.M_colind[adr]
                 self._midx[i, j] = self._midx[j, i] = adr
-        self.period = float(period)
         nv = model.nv
         self._jacp = np.zeros((3, nv))
         self._jdot = np.zeros((3, nv))
         self._tau = np.zeros(n_arm)
-        self._v = np.zeros(2)
-        self._zero2 = np.zeros(2)
-        self._impulse_pending = False
-        self.last_reference = (np.zeros(2), np.zeros(2))
         self._body = model.site_bodyid[self.site_id]
-        # Reference state (metres): position at the start of the period, velocity,
-        # and the acceleration impulse still to apply on the next physics step.
-        self.x_k = np.zeros(2)
-        self.v = np.zeros(2)
-        self.t_k = 0.0
-        self._hold = self.period + 0.5 * model.opt.timestep
-        self._a_impulse = np.zeros(2)
-        self._v_before = self.v
-        self.last_velocity = np.zeros(2)
+        self._timestep = model.opt.timestep
+        # The reference state (see _REF_FIELDS) lives in one array, read and
+        # updated in place by the compiled law; _out receives x_ref, the hand
+        # velocity J qd and v_ref of the latest step.
+        self._ref = np.zeros(_NREF)
+        self._out = np.zeros(6)
+        self.period = float(period)
+        self._ref[_HOLD] = self.period + 0.5 * model.opt.timestep
+
+    # Reference state (metres): position at the start of the period, velocity,
+    # start time, how long the command holds, and the acceleration impulse still
+    # to apply on the next physics step (with the velocity it steps from).
+    @property
+    def period(self) -> float:
+        """Control period (s): how long one command is held."""
+        return float(self._ref[_PERIOD])
+
+    @period.setter
+    def period(self, value: float) -> None:
+        self._ref[_PERIOD] = float(value)
+
+    @property
+    def x_k(self) -> np.ndarray:
+        return self._ref[_XK : _XK + 2].copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._ref[_V : _V + 2].copy()
+
+    @property
+    def t_k(self) -> float:
+        return float(self._ref[_TK])
+
+    @property
+    def last_reference(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x_ref, v_ref) of the latest step: buffers that the next step overwrites."""
+        return self._out[0:2], self._out[4:6]
+
+    @property
+    def last_velocity(self) -> np.ndarray:
+        """Hand velocity J qd of the latest step (a buffer, as :attr:`last_reference`)."""
+        return self._out[2:4]
 
     # -- reference ---------------------------------------------------------
     def reset(self, data: mujoco.MjData) -> None:
         """Hold the hand where it is, at rest."""
-        self.x_k = data.site_xpos[self.site_id, :2].copy()
-        self.v = np.zeros(2)
-        self.t_k = data.time
-        self._hold = self.period + 0.5 * self.model.opt.timestep
-        self._a_impulse = np.zeros(2)
-        self._impulse_pending = False
-        self._v_before = self.v
+        r = self._ref
+        r[_XK : _XK + 2] = data.site_xpos[self.site_id, :2]
+        r[_V : _V + 2] = 0.0
+        r[_TK] = data.time
+        r[_HOLD] = self.period + 0.5 * self.model.opt.timestep
+        r[_AIMP : _AIMP + 2] = 0.0
+        r[_PENDING] = 0.0
+        r[_VB : _VB + 2] = 0.0
 
     def command(self, data: mujoco.MjData, velocity: np.ndarray) -> None:
         """Start a new period with hand velocity ``velocity`` (m/s) from now.
@@ -137,28 +173,31 @@ class OperationalSpaceController:
         workspace is convex, so the whole reference stays inside.
         """
         velocity = np.asarray(velocity, float)
-        self.x_k = self._held(data.time)
-        self.t_k = data.time
-        # A command is held for one period (half a step of slack for rounding).
-        self._hold = self.period + 0.5 * self.model.opt.timestep
+        r, period = self._ref, self.period
+        x_k = self._held(data.time)
         ws = self.workspace
         if ws is not None:
-            end = self.x_k + velocity * self.period
+            end = x_k + velocity * period
             if not ws.contains(end):
-                velocity = (ws.project(end) - self.x_k) / self.period
+                velocity = (ws.project(end) - x_k) / period
+        r[_XK : _XK + 2] = x_k
+        r[_TK] = data.time
+        # A command is held for one period (half a step of slack for rounding).
+        r[_HOLD] = period + 0.5 * self.model.opt.timestep
         # The velocity change is a step: feed it forward as one physics step of
         # acceleration, so the reference stays exactly piecewise linear.
-        self._a_impulse = (velocity - self.v) / self.model.opt.timestep
-        self._impulse_pending = True
-        self._v_before = self.v
-        self.v = velocity.copy()
+        r[_AIMP : _AIMP + 2] = (velocity - r[_V : _V + 2]) / self.model.opt.timestep
+        r[_PENDING] = 1.0
+        r[_VB : _VB + 2] = r[_V : _V + 2]
+        r[_V : _V + 2] = velocity
 
     def _held(self, time: float) -> np.ndarray:
         """Reference position at ``time``; it stops at the end of the period."""
-        dt = time - self.t_k
-        if dt > self._hold:
-            dt = self.period
-        return self.x_k + self.v * dt
+        r = self._ref
+        dt = time - r[_TK]
+        if dt > r[_HOLD]:
+            dt = r[_PERIOD]
+        return r[_XK : _XK + 2] + r[_V : _V + 2] * dt
 
     def reference(self, time: float) -> tuple[np.ndarray, np.ndarray]:
         """Reference hand position and velocity (m, m/s) at ``time``.
@@ -166,48 +205,51 @@ class OperationalSpaceController:
         A command is held for one period; without a new one the reference
         stops where the period ended, so it never runs out of the workspace.
         """
-        if time - self.t_k > self._hold:
-            return self.x_k + self.v * self.period, self._zero2
-        return self.x_k + self.v * (time - self.t_k), self.v
+        r = self._ref
+        if time - r[_TK] > r[_HOLD]:
+            return r[_XK : _XK + 2] + r[_V : _V + 2] * r[_PERIOD], np.zeros(2)
+        return r[_XK : _XK + 2] + r[_V : _V + 2] * (time - r[_TK]), self.v
+
+    def set_acceleration(self, a_ref: np.ndarray) -> None:
+        """Feed ``a_ref`` forward at every step from now (the plain law, for tests):
+        no impulse pending, so v_ref is the command's velocity."""
+        self._ref[_AIMP : _AIMP + 2] = a_ref
+        self._ref[_PENDING] = 0.0
 
     # -- control law -------------------------------------------------------
     def torque(self, data: mujoco.MjData) -> np.ndarray:
-        """Joint torques (3,) for the current (mj_step1-fresh) state.
+        """Joint torques (3,) for the current (mj_step1-fresh) state; one step of
+        the reference (a pending impulse is spent).
 
-        The returned array and :attr:`last_velocity` are buffers that the next
-        call overwrites: copy them to keep them.
+        The returned array, :attr:`last_reference` and :attr:`last_velocity` are
+        buffers that the next call overwrites: copy them to keep them.
         """
-        x_ref, v_ref = self.reference(data.time)
-        a_ref = self._a_impulse
-        if self._impulse_pending:
-            # MuJoCo integrates velocity before position, so one step of the
-            # impulse lands exactly on the new line; until it has, the velocity
-            # to damp towards is the old one.
-            v_ref = self._v_before
-            self._impulse_pending = False
-            self._a_impulse = self._zero2
-        self.last_reference = (x_ref, v_ref)
-
         if data is not self._data:
             self._bind(data)
-        tau, v = self._tau, self._v
-        _osc_torque(*self._views_in, x_ref, v_ref, a_ref, self.rest, self._gains, *self._views_tail)
-        self.last_velocity = v  # buffers, overwritten by the next call
-        return tau
+        _control(self._ref, data.time, self.rest, self._gains, *self.views, self._tau, self._out)
+        return self._tau
 
     def _bind(self, data: mujoco.MjData) -> None:
         """Keep views of ``data``'s arrays: each attribute access builds a new
         numpy view (about 0.2 us), and the buffers never move."""
         self._data = data
-        self._views_in = (
+        #: The state the compiled law reads (see :func:`_control`).
+        self.views = (
             data.M,
             self._midx,
             data.xanchor,
             data.site_xpos[self.site_id],
             data.qpos,
             data.qvel,
+            data.qfrc_bias,
+            data.qfrc_passive,
         )
-        self._views_tail = (data.qfrc_bias, data.qfrc_passive, self._tau, self._v)
+
+    def bound_views(self, data: mujoco.MjData) -> tuple:
+        """:attr:`views` of ``data`` (bound on first use)."""
+        if data is not self._data:
+            self._bind(data)
+        return self.views
 
     def torque_reference(self, data: mujoco.MjData, x_ref, v_ref, a_ref) -> np.ndarray:
         """The control law in numpy, through MuJoCo's own M^-1 and M products.
@@ -344,6 +386,53 @@ def _osc_torque(  # noqa: PLR0913 (numba kernel)
     g0, g1 = la * ju0 + lb * ju1, lb * ju0 + ld * ju1
     for i in range(n):
         tau[i] = J[0, i] * (F0 - g0) + J[1, i] * (F1 - g1) + mu[i] + bias[i] - passive[i]
+
+
+@numba.njit(cache=True)
+def _control(  # noqa: PLR0913 (numba kernel)
+    ref, time, rest, gains, Msp, midx, xanchor, xsite, qpos, qvel, bias, passive, tau, out
+):
+    """One physics step of the controller, compiled: the reference at ``time``
+    (:meth:`OperationalSpaceController.reference`), the pending impulse spent,
+    then :func:`_osc_torque` into ``tau``. ``out`` (6,) receives x_ref, the hand
+    velocity J qd and v_ref (the tracking log's order)."""
+    x_ref, v_hand, v_ref = out[0:2], out[2:4], out[4:6]
+    dt = time - ref[_TK]
+    held = dt > ref[_HOLD]
+    for i in range(2):
+        if held:
+            x_ref[i] = ref[_XK + i] + ref[_V + i] * ref[_PERIOD]
+            v_ref[i] = 0.0
+        else:
+            x_ref[i] = ref[_XK + i] + ref[_V + i] * dt
+            v_ref[i] = ref[_V + i]
+    pending = ref[_PENDING] != 0.0
+    if pending:
+        # MuJoCo integrates velocity before position, so one step of the
+        # impulse lands exactly on the new line; until it has, the velocity to
+        # damp towards is the old one.
+        v_ref[0], v_ref[1] = ref[_VB], ref[_VB + 1]
+    a_ref = ref[_AIMP : _AIMP + 2]
+    _osc_torque(
+        Msp,
+        midx,
+        xanchor,
+        xsite,
+        qpos,
+        qvel,
+        x_ref,
+        v_ref,
+        a_ref,
+        rest,
+        gains,
+        bias,
+        passive,
+        tau,
+        v_hand,
+    )
+    if pending:
+        ref[_PENDING] = 0.0
+        ref[_AIMP] = ref[_AIMP + 1] = 0.0
 
 
 def _inv_sym2(A: np.ndarray, eps: float = 1e-10) -> np.ndarray:

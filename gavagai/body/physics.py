@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
-from gavagai.body import kinematics, units
+from gavagai.body import kinematics, loop, units
 from gavagai.body.controller import OperationalSpaceController
 from gavagai.body.workspace import Workspace
 from gavagai.errors import OutOfReach
@@ -72,10 +72,12 @@ class Physics(dm_mujoco.Physics):
     """The arm, hand and puck. Positions and velocities are in paper units."""
 
     controller: OperationalSpaceController
-    #: When a list, every physics step appends (time, x, y, x_ref, y_ref, vx, vy,
-    #: vx_ref, vy_ref) in metres: the raw material of the tracking report.
+    #: When a list, every :meth:`step` appends an array (steps, 9) of (time, x, y,
+    #: x_ref, y_ref, vx, vy, vx_ref, vy_ref) in metres: the raw material of the
+    #: tracking report.
     tracking_log: list | None = None
-    #: When a list, every physics step appends a copy of qpos (for rendering).
+    #: When a list, every :meth:`step` appends the qpos of its steps (steps, nq)
+    #: (for rendering).
     qpos_log: list | None = None
 
     @classmethod
@@ -204,21 +206,33 @@ class Physics(dm_mujoco.Physics):
         return int(self.data.ptr.warning.number.sum())
 
     def step(self, nstep: int = 1) -> None:
+        """``nstep`` controlled physics steps (compiled, see :mod:`gavagai.body.loop`)."""
+        track, qlog = self.tracking_log, self.qpos_log
+        with self.check_invalid_state():
+            done = 0
+            if loop.available():
+                done, log, qpos = loop.run(self, nstep, track is not None, qlog is not None)
+                if track is not None:
+                    track.append(log)
+                if qlog is not None:
+                    qlog.append(qpos)
+            if done < nstep:
+                self.step_python(nstep - done)
+
+    def step_python(self, nstep: int = 1) -> None:
+        """:meth:`step` through the bindings, step by step: the reference that
+        the compiled loop is tested equal to, and its fallback."""
         m, d, ctrl = self.model.ptr, self.data.ptr, self.controller
         track, qlog = self.tracking_log, self.qpos_log
         # Views made once: each MjData attribute access builds a new array view.
         u, x, qpos = d.ctrl, d.site_xpos[self._site], d.qpos
         step1, step2, torque = mujoco.mj_step1, mujoco.mj_step2, ctrl.torque
-        with self.check_invalid_state():
-            for _ in range(nstep):
-                # Invariant: d holds mj_step1 results for the current state.
-                u[:3] = torque(d)
-                if track is not None:
-                    x_ref, v_ref = ctrl.last_reference
-                    track.append(
-                        (d.time, x[0], x[1], x_ref[0], x_ref[1], *ctrl.last_velocity, *v_ref)
-                    )
-                if qlog is not None:
-                    qlog.append(qpos.copy())
-                step2(m, d)
-                step1(m, d)
+        for _ in range(nstep):
+            # Invariant: d holds mj_step1 results for the current state.
+            u[:3] = torque(d)
+            if track is not None:
+                track.append(np.r_[d.time, x[:2], ctrl._out][None])
+            if qlog is not None:
+                qlog.append(qpos[None].copy())
+            step2(m, d)
+            step1(m, d)

@@ -81,8 +81,8 @@ def _run(
                 commands = commands[:k]
                 break
             obs.append(ts.observation)
-        log = np.array(physics.tracking_log, float).reshape(-1, 9)
-        qpos = np.array(physics.qpos_log, float).reshape(-1, physics.model.nq)
+        log = np.concatenate([np.zeros((0, 9)), *physics.tracking_log])
+        qpos = np.concatenate([np.zeros((0, physics.model.nq)), *physics.qpos_log])
     finally:
         physics.tracking_log, physics.qpos_log = None, None
     return _body_run(env, obs, commands, log, qpos, failure, physics.warning_count())
