@@ -13,11 +13,16 @@ With ``--against DIR`` (another checkout of gavagai, e.g. the main branch) the s
 runs are made with that tree first, in the same session, and every line carries
 the ratio to it: the machine is shared, so compare ratios, not seconds.
 
+With ``--workers 1 2`` each run is made once per worker count (``GAVAGAI_WORKERS``,
+interleaved) and every line carries ``workers`` and its ratio to the first count:
+the replay and reproduction stages run in worker processes (gavagai.body.batch).
+The load average at the start of each run is printed with it.
+
 ``--video-memory`` measures instead the peak resident memory of making one 500-frame
 video (640x480), in this tree and the baseline's.
 
 Run: ``python benchmarks/bench_pipeline.py [--specs a.toml b.toml] [--video]
-[--against /work/main] [--repeat 2] [--video-memory]``.
+[--against /work/main] [--repeat 2] [--workers 1 2] [--video-memory]``.
 """
 
 from __future__ import annotations
@@ -165,11 +170,14 @@ def _video_memory(trees: list[Path], size: list[str], seconds: float = 20.0) -> 
         print(json.dumps({"tree": "this" if tree == ROOT else "baseline", **row}), flush=True)
 
 
-def _run_child(tree: Path, spec: str, video: bool) -> dict:
+def _run_child(tree: Path, spec: str, video: bool, workers: int | None = None) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree)}
+    if workers is not None:
+        env["GAVAGAI_WORKERS"] = str(workers)
     cmd = [sys.executable, __file__, "--child", spec] + (["--video"] if video else [])
+    load = os.getloadavg()[0]
     out = subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True, text=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return {**json.loads(out.stdout.strip().splitlines()[-1]), "load_avg_1min": round(load, 2)}
 
 
 def _lines(result: dict, base: dict | None, spec: str, video: bool, tree: str) -> list[dict]:
@@ -183,6 +191,7 @@ def _lines(result: dict, base: dict | None, spec: str, video: bool, tree: str) -
         rows.append(row)
     row = {"spec": spec, "video": video, "tree": tree, "stage": "run", "s": total}
     row["peak_rss_mib"] = result["peak_rss_mib"]
+    row["load_avg_1min"] = result.get("load_avg_1min")
     if base is not None:
         row["ratio_to_baseline"] = round(total / base["wall_s"], 3)
         row["peak_rss_ratio"] = round(result["peak_rss_mib"] / base["peak_rss_mib"], 3)
@@ -202,6 +211,7 @@ def main() -> None:
     p.add_argument("--video", action="store_true", help="also run each spec with videos")
     p.add_argument("--against", type=Path, help="a baseline checkout, run first")
     p.add_argument("--repeat", type=int, default=1, help="runs per tree; the fastest is kept")
+    p.add_argument("--workers", type=int, nargs="+", help="GAVAGAI_WORKERS values to compare")
     p.add_argument(
         "--video-memory",
         action="store_true",
@@ -225,6 +235,14 @@ def main() -> None:
         return
     for tree in trees:
         _run_child(tree, args.specs[0], False)  # warm numba's caches; not measured
+    if args.workers:
+        _compare_workers(args.specs, args.workers, args.repeat)
+    else:
+        _compare_trees(args, trees)
+
+
+def _compare_trees(args, trees: list[Path]) -> None:
+    """Each spec run by every tree (baseline first); ratios to the baseline."""
     for spec in args.specs:
         for video in (False, True) if args.video else (False,):
             runs: dict[Path, list[dict]] = {tree: [] for tree in trees}
@@ -237,6 +255,23 @@ def main() -> None:
                     print(json.dumps(row), flush=True)
             for row in _lines(_best(runs[ROOT]), base, spec, video, "this"):
                 print(json.dumps(row), flush=True)
+
+
+def _compare_workers(specs: list[str], counts: list[int], repeat: int) -> None:
+    """This tree's runs at each worker count; ratios to the first count."""
+    for spec in specs:
+        runs: dict[int, list[dict]] = {w: [] for w in counts}
+        for _ in range(repeat):  # interleaved, so that every count sees the same load
+            for w in counts:
+                runs[w].append(_run_child(ROOT, spec, False, w))
+        base = _best(runs[counts[0]])
+        for w in counts:
+            ref = None if w == counts[0] else base
+            for row in _lines(_best(runs[w]), ref, spec, False, "this"):
+                if "ratio_to_baseline" in row:
+                    row[f"ratio_to_{counts[0]}_worker"] = row.pop("ratio_to_baseline")
+                    row.pop("peak_rss_ratio", None)
+                print(json.dumps({"workers": w, **row}), flush=True)
 
 
 if __name__ == "__main__":

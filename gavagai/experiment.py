@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gavagai.body.env import make_environment
-from gavagai.body.run import BodyRun, replay
+from gavagai.body.run import BodyRun
 from gavagai.learning.learner import Demonstration, Learner
 from gavagai.learning.presets import get_learner, make_learner
 from gavagai.perception.channels import observe
@@ -21,17 +21,20 @@ from gavagai.teacher.demos import Episode, speech_episode
 from gavagai.teacher.spec import ExperimentSpec
 
 
-def perceive_demonstrations(episodes: list[Episode], env) -> dict[str, BodyRun]:
+def perceive_demonstrations(episodes: list[Episode], env, progress=None) -> dict[str, BodyRun]:
     """Replay every demonstration through the body; store what the body did.
 
     Episodes that already hold perceived arrays (a dataset replayed before) are
     left as they are. Returns the replays made now (for the tracking report).
+    The replays run in worker processes (:func:`gavagai.body.batch.run_all`):
+    the same runs as one after the other on ``env``.
     """
+    from gavagai.body.batch import Replay, run_all
+
+    todo = [ep for ep in episodes if ep.role == "demo" and "hand" not in ep.perceived]
+    jobs = [Replay(ep.path_t, ep.path_xy, ep.object, ep.object_contact) for ep in todo]
     runs = {}
-    for ep in episodes:
-        if ep.role != "demo" or "hand" in ep.perceived:
-            continue
-        run = replay(ep.path_t, ep.path_xy, ep.object, env=env, object_contact=ep.object_contact)
+    for ep, run in zip(todo, run_all(jobs, env), strict=True):
         ep.perceived = {
             "t": run.times,
             "hand": run.hand,
@@ -39,6 +42,8 @@ def perceive_demonstrations(episodes: list[Episode], env) -> dict[str, BodyRun]:
             "object": run.object,
         }
         runs[ep.id] = run
+    if progress is not None:
+        progress.update(len(todo))
     return runs
 
 
@@ -180,21 +185,29 @@ def _judge(spec, task, ep: Episode, demos, run: BodyRun) -> dict:
 def reproduce_tests(
     spec, demos, tests, result: LearnerResult, env, progress=None
 ) -> list[Reproduction]:
-    """Closed-loop reproduction of every test context, judged against its true task."""
-    from gavagai.evaluation import metrics
-    from gavagai.parallel import warm_up
-    from gavagai.reproduction.reproduce import reproduce
+    """Closed-loop reproduction of every test context, judged against its true task.
 
-    warm_up()  # the figures' worker processes get ready on the core this loop leaves idle
+    The closed loops run in worker processes, each sent its group's policy by
+    value (:func:`gavagai.reproduction.reproduce.reproduction`): the same runs as
+    one after the other on ``env``.
+    """
+    from gavagai.body.batch import run_all
+    from gavagai.evaluation import metrics
+    from gavagai.reproduction.reproduce import reproduction
+
+    groups = [int(g) for g in result.selected]
+    jobs = [
+        reproduction(result.learner, g, ep.start, ep.object)
+        for ep, g in zip(tests, groups, strict=True)
+    ]
     out = []
-    for ep, g in zip(tests, result.selected, strict=True):
-        run = reproduce(result.learner, int(g), ep.start, ep.object, env)
+    for ep, g, run in zip(tests, groups, run_all(jobs, env), strict=True):
         task = spec.task(ep.task)
         if run.failure is not None:
             success = metrics.body_failure(ep.task, task.response.kind, run.failure)
         else:
             success = _judge(spec, task, ep, demos, run)
-        out.append(Reproduction(ep, int(g), run, success))
+        out.append(Reproduction(ep, g, run, success))
         if progress is not None:
             progress.update(1)
     return out
@@ -233,11 +246,9 @@ def collect(spec: ExperimentSpec, dataset=None, progress=None) -> Collected:
         demos = [ep for ep in episodes if ep.role == "demo"]
         tests = [ep for ep in episodes if ep.role == "test"]
     env = make_env(spec)
-    replays = {}
-    for ep in demos:
-        replays.update(perceive_demonstrations([ep], env))
-        if progress is not None:
-            progress.update(1)
+    replays = perceive_demonstrations(demos, env)
+    if progress is not None:
+        progress.update(len(demos))
     return Collected(demos, tests, replays, env)
 
 
@@ -271,9 +282,11 @@ def run_experiment(
 
     from gavagai.evaluation import report as report_mod
     from gavagai.io import work_folder
+    from gavagai.parallel import warm_up
 
     names = learner_names(spec, learners)
     timing = {}
+    warm_up()  # the worker processes get ready while the teacher makes the episodes
     with work_folder(Path(out_dir), "run") as work:
         t0 = time.perf_counter()
         bar = tqdm(desc=spec.name, unit="run", disable=not show_progress, leave=False)

@@ -16,22 +16,34 @@ this process may use.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import functools
 import importlib
 import inspect
+import itertools
 import multiprocessing
 import os
 import signal
+import threading
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Pool", "deferrable", "warm_up", "worker_count"]
+__all__ = ["Pool", "deferrable", "map_chunks", "warm_up", "worker_count"]
 
-#: Modules that every worker imports before its first job (the forkserver's preload).
-PRELOAD = ("gavagai", "gavagai.evaluation.figures", "gavagai.body.render")
+#: Modules that every worker imports before its first job (the forkserver's preload):
+#: the drawing, the body (``gavagai.body._warm`` also loads its compiled loop) and
+#: the policies that reproductions receive (0.8 s of imports, scikit-learn's, that
+#: each worker would otherwise pay on its first job).
+PRELOAD = (
+    "gavagai",
+    "gavagai.evaluation.figures",
+    "gavagai.body.render",
+    "gavagai.body._warm",
+    "gavagai.learning.policy",
+)
 
 _ACTIVE: ContextVar[Pool | None] = ContextVar("gavagai_parallel_pool", default=None)
 
@@ -158,3 +170,141 @@ class Pool:
         finally:
             self._pool.terminate()
             self._pool.join()
+
+
+def _call_chunk(module: str, name: str, args: tuple, chunk: list) -> list:
+    return getattr(importlib.import_module(module), name)(*args, chunk)
+
+
+def map_chunks(
+    fn: Callable[..., list], args: tuple, items: list, workers: int | None = None
+) -> list:
+    """``fn(*args, items)`` computed a contiguous chunk at a time by several processes.
+
+    ``fn`` (a module-level function, found by name in the workers) maps a list
+    to a list of as many results, each a function of its own item only; the
+    chunks' results are put back in order, so the list is the one a serial call
+    gives. ``workers`` processes compute: this one, taking chunks from the end,
+    and ``workers - 1`` pool workers taking them from the front. The pool is
+    started in the background on first use and kept (:func:`_lazy_pool`): this
+    process never waits for it to come up, it works meanwhile. With one worker
+    (``GAVAGAI_WORKERS=1``), one item, or in a worker process itself, it is the
+    serial call. Four chunks a process even out items of unequal cost.
+    """
+    workers = worker_count() if workers is None else int(workers)
+    workers = min(workers, len(items))
+    if not _may_fork(workers):
+        return fn(*args, items)
+    n = min(len(items), 4 * workers)
+    bounds = [round(i * len(items) / n) for i in range(n + 1)]
+    chunks = [items[a:b] for a, b in itertools.pairwise(bounds)]
+    shared = _Shared(len(chunks))
+    pool = _lazy_pool(workers - 1)
+    feeder = threading.Thread(target=shared.feed, args=(pool, fn, args, chunks), daemon=True)
+    feeder.start()
+    try:
+        while (i := shared.take(front=False)) is not None:
+            shared.done[i] = fn(*args, chunks[i])
+            CHUNKS["here"] += 1
+    except BaseException:  # an error or an interrupt here: the feeding stops too
+        shared.stop = True
+        raise
+    finally:
+        feeder.join()  # at once if the pool took no chunk, else when its chunks are in
+    if shared.error is not None:
+        raise shared.error
+    return [y for part in shared.done for y in part]
+
+
+class _LazyPool:
+    """``n`` worker processes (a ``ProcessPoolExecutor``: a worker that dies breaks
+    the pool with an error instead of a hang) started by a background thread;
+    :attr:`ready` is set once they are up (or failed: :attr:`error`)."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.executor = None
+        self.error: BaseException | None = None
+        self.ready = threading.Event()
+        threading.Thread(target=self._start, daemon=True).start()
+
+    def _start(self) -> None:
+        from concurrent.futures import ProcessPoolExecutor
+
+        try:
+            ex = ProcessPoolExecutor(self.n, mp_context=_forkserver(), initializer=_init_worker)
+            for f in [ex.submit(int) for _ in range(self.n)]:  # every worker started
+                f.result()
+            self.executor = ex
+        except BaseException as exc:
+            self.error = exc
+        finally:
+            self.ready.set()
+
+
+_LAZY: dict[int, _LazyPool] = {}
+#: How many chunks of :func:`map_chunks` this process and the workers computed
+#: (for tests and benchmarks).
+CHUNKS: collections.Counter = collections.Counter()
+_LAZY_LOCK = threading.Lock()
+
+
+def _lazy_pool(n: int) -> _LazyPool:
+    """The process's pool of ``n`` workers for :func:`map_chunks`, kept for the
+    process's life (workers keep what they loaded: the body's environments) and
+    shut down at exit; a broken one is replaced on the next call."""
+    with _LAZY_LOCK:
+        lazy = _LAZY.get(n)
+        if lazy is None or lazy.error is not None or _broken(lazy):
+            lazy = _LAZY[n] = _LazyPool(n)
+        return lazy
+
+
+def _broken(lazy: _LazyPool) -> bool:
+    return lazy.executor is not None and getattr(lazy.executor, "_broken", False)
+
+
+class _Shared:
+    """Chunk indices handed out from both ends: the pool's feeder takes the first,
+    the calling process the last; ``done`` holds each chunk's results."""
+
+    def __init__(self, n: int) -> None:
+        self.todo = collections.deque(range(n))
+        self.done: list = [None] * n
+        self.lock = threading.Lock()
+        self.stop = False
+        self.error: BaseException | None = None
+
+    def take(self, front: bool) -> int | None:
+        with self.lock:
+            if self.stop or not self.todo:
+                return None
+            return self.todo.popleft() if front else self.todo.pop()
+
+    def feed(self, lazy: _LazyPool, fn: Callable, args: tuple, chunks: list) -> None:
+        """Keep the pool's workers busy until no chunk is left (runs in a thread)."""
+        try:
+            while not lazy.ready.wait(0.05):
+                if self.stop or not self.todo:
+                    return  # done (or stopped) before the pool came up
+            if lazy.error is not None:
+                raise lazy.error
+            inflight: collections.deque = collections.deque()
+            while True:
+                while len(inflight) < lazy.n and (i := self.take(front=True)) is not None:
+                    job = (fn.__module__, fn.__name__, args, chunks[i])
+                    inflight.append((i, lazy.executor.submit(_call_chunk, *job)))
+                if not inflight:
+                    return
+                i, future = inflight[0]
+                try:
+                    self.done[i] = future.result(timeout=0.05)  # a worker's error is raised
+                    inflight.popleft()
+                    CHUNKS["workers"] += 1
+                except TimeoutError:
+                    if self.stop:
+                        for _, f in inflight:
+                            f.cancel()
+                        return
+        except BaseException as exc:  # handed to the calling thread
+            self.error, self.stop = exc, True

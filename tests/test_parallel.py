@@ -126,3 +126,90 @@ def test_a_run_is_the_same_whatever_the_number_of_workers(tmp_path):
         for name in names:
             a, b = (tmp_path / w / sub / name for w in ("one", "two"))
             assert a.read_bytes() == b.read_bytes(), name
+
+
+# ------------------------------------------------- work shared between processes
+def _square_and_pid(chunk: list) -> list:
+    time.sleep(0.05 * len(chunk))  # long enough that the pool takes its share
+    return [(x * x, os.getpid()) for x in chunk]
+
+
+@pytest.mark.parametrize("n_items", [2, 7, 30])
+def test_map_chunks_gives_the_serial_list_and_uses_the_workers(n_items):
+    parallel._lazy_pool(1).ready.wait(120)  # the pool is up: it takes chunks too
+    before = parallel.CHUNKS["workers"]
+    out = parallel.map_chunks(_square_and_pid, (), list(range(n_items)), workers=2)
+    assert [y for y, _ in out] == [x * x for x in range(n_items)]
+    assert parallel.CHUNKS["workers"] > before
+    assert {pid for _, pid in out} - {os.getpid()}  # some items came from a worker
+
+
+def _fail_on_three(chunk: list) -> list:
+    if 3 in chunk:
+        raise ValueError("three")
+    return chunk
+
+
+def test_map_chunks_raises_an_error_from_either_side():
+    for _ in range(3):  # whichever process gets the item
+        with pytest.raises(ValueError, match="three"):
+            parallel.map_chunks(_fail_on_three, (), list(range(8)), workers=2)
+    assert parallel.map_chunks(_fail_on_three, (), [0, 1, 2], workers=2) == [0, 1, 2]
+
+
+def _same_runs(a, b) -> None:
+    for x, y in zip(a, b, strict=True):
+        for name, value in vars(x).items():
+            if isinstance(value, np.ndarray):
+                np.testing.assert_array_equal(value, getattr(y, name), err_msg=name)
+            else:
+                assert value == getattr(y, name), name
+
+
+def test_replays_and_reproductions_in_workers_are_the_serial_runs(
+    exp1_spec, exp1_episodes, exp1_speech_episode
+):
+    """Kinesthetic replays and closed-loop reproductions (policies sent by value,
+    framings by name) give the bytes of a serial loop on the caller's environment."""
+    from gavagai.body.batch import Replay, run_all
+    from gavagai.experiment import learn, make_env
+    from gavagai.reproduction.reproduce import reproduction
+
+    demos, tests = exp1_episodes
+    result = learn(exp1_spec, demos, tests, "default", exp1_speech_episode, None)
+    jobs = [Replay(ep.path_t, ep.path_xy, ep.object, ep.object_contact) for ep in demos[::3]]
+    jobs += [
+        reproduction(result.learner, int(g), ep.start, ep.object)
+        for ep, g in zip(tests[::3], result.selected[::3], strict=True)
+    ]
+    assert {j.policy.framing.name for j in jobs[-7:]} >= {"robot", "object"}
+    env = make_env(exp1_spec)
+    serial = run_all(jobs, env, workers=1)
+    parallel._lazy_pool(1).ready.wait(120)
+    before = parallel.CHUNKS["workers"]
+    _same_runs(serial, run_all(jobs, env, workers=2))
+    assert parallel.CHUNKS["workers"] > before
+
+
+def test_a_policy_in_a_framing_registered_at_run_time_runs_here(exp1_episodes):
+    """Its framing cannot travel by name: the job runs in this process, unchanged."""
+    import pickle
+
+    from gavagai.body.batch import Drive, _travels
+    from gavagai.learning.policy import PolicyRecipe
+    from gavagai.perception import framings
+
+    demos, _ = exp1_episodes
+    hand = [d.perceived["hand"] for d in demos[:3]]
+    vel = [d.perceived["velocity"] for d in demos[:3]]
+    policy, _ = PolicyRecipe().build(hand, vel, "robot", [1.0] * 3)
+    copy = pickle.loads(pickle.dumps(policy))
+    x = np.array([0.3, -0.2])
+    np.testing.assert_array_equal(copy.velocity(x, x, x), policy.velocity(x, x, x))
+    assert policy.portable and _travels([Drive(policy, x, x, 1.0, False)])
+    framings.register_framing("shifted", origin=lambda o, s: o + 1.0, complexity=1.0, doc="t")
+    try:
+        local, _ = PolicyRecipe().build(hand, vel, "shifted", [1.0] * 3)
+        assert not local.portable and not _travels([Drive(local, x, x, 1.0, False)])
+    finally:
+        framings.FRAMINGS.remove("shifted")

@@ -99,9 +99,17 @@ def make_environment(
     if abs(n_sub * rate * dt0 - 1.0) > 1e-9:
         physics.model.opt.timestep = 1.0 / (rate * n_sub)
     physics.controller.period = n_sub * physics.model.opt.timestep
-    return ArmEnvironment(
+    env = ArmEnvironment(
         physics,
         HandVelocityTask(),
         time_limit=time_limit,
         n_sub_steps=n_sub,
     )
+    #: The arguments that make this environment again (in a worker process:
+    #: :mod:`gavagai.body.batch`).
+    env.recipe = (
+        ("control_rate_hz", control_rate_hz),
+        ("time_limit", time_limit),
+        *sorted(controller_kwargs.items()),
+    )
+    return env

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gavagai.learning.ilogmr import ILOGMR
-from gavagai.perception.framings import get_framing
+from gavagai.perception.framings import get_framing, is_builtin
 
 #: An object moved this far (paper units) by a demonstration means the teacher's
 #: hand touched it: the group's reproductions then lower the hand to the object.
@@ -61,6 +61,19 @@ class GroupPolicy:
             self.tube_ = _tube_radius(states)
             speeds = np.linalg.norm(np.concatenate(velocities), axis=1)
             self.speed_ = float(np.median(speeds[speeds > 0.05 * speeds.max()]))
+
+    @property
+    def portable(self) -> bool:
+        """Whether another process can rebuild this policy from its pickle: its
+        framing travels by name (framings hold local functions, which do not
+        pickle), so it must be one every process registers."""
+        return is_builtin(self.framing.name)
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "framing": self.framing.name}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update({**state, "framing": get_framing(state["framing"])})
 
     def velocity(self, hand: np.ndarray, obj: np.ndarray, start: np.ndarray) -> np.ndarray:
         s = self.framing.states(np.asarray(hand, float)[None], obj, start)

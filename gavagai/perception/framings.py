@@ -29,7 +29,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FRAMINGS", "NAMES", "Framing", "FramingRegistry", "get_framing", "register_framing"]
+__all__ = [
+    "FRAMINGS",
+    "NAMES",
+    "Framing",
+    "FramingRegistry",
+    "get_framing",
+    "is_builtin",
+    "register_framing",
+]
 
 Point = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -246,3 +254,13 @@ register_framing(
     complexity=3.0,
     doc="centred on the object, first axis pointing to the hand's start",
 )
+
+#: The framings this module registers on import: every process has them.
+_BUILTIN = dict(FRAMINGS.items())
+
+
+def is_builtin(name: str) -> bool:
+    """Whether ``name`` is a framing this module registers (the same in every
+    process, so a worker process may look it up by name), not one registered
+    at run time."""
+    return name in FRAMINGS and _BUILTIN.get(name) is FRAMINGS[name]

@@ -11,9 +11,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from gavagai.body.batch import Drive, run_one
 from gavagai.body.env import ArmEnvironment
-from gavagai.body.run import BodyRun, closed_loop
+from gavagai.body.run import BodyRun
 from gavagai.learning.learner import Learner
+
+
+def reproduction(learner: Learner, group: int, start: np.ndarray, obj: np.ndarray) -> Drive:
+    """What reproducing group ``group`` from ``start`` with the object at ``obj`` needs,
+    by value (the group's policy, not the learner): a job for a worker process."""
+    return Drive(
+        learner.policies_[group],
+        np.asarray(start, float),
+        np.asarray(obj, float),
+        learner.durations_[group],
+        learner.contact_[group],
+    )
 
 
 def reproduce(
@@ -24,17 +37,4 @@ def reproduce(
     env: ArmEnvironment,
 ) -> BodyRun:
     """Reproduce group ``group`` from hand start ``start`` with the object at ``obj``."""
-    policy = learner.policies_[group]
-    obj0, start0 = np.asarray(obj, float), np.asarray(start, float)
-
-    def act(obs: dict) -> np.ndarray:
-        return policy.velocity(obs["hand_position"], obj0, start0)
-
-    return closed_loop(
-        act,
-        start0,
-        obj0,
-        learner.durations_[group],
-        env=env,
-        object_contact=learner.contact_[group],
-    )
+    return run_one(reproduction(learner, group, start, obj), env)
