@@ -1,8 +1,8 @@
 """Body benchmark: prints JSON lines.
 
 - physics steps per second: raw ``mj_step`` (the baseline, same run) and with the
-  operational-space controller in the loop (and their ratio);
-- real-time factor of a closed-loop run without rendering (goal >= 20x);
+  operational-space controller in the loop (and their ratio; goal >= 0.5, issue 10);
+- real-time factor of a closed-loop run without rendering (goal >= 150x, issue 10);
 - render frames per second at 480x480 (goal >= 40 fps).
 
 Run: ``python benchmarks/bench_body.py``.
@@ -80,12 +80,13 @@ def main() -> None:
                 "raw_mj_step": round(raw),
                 "with_controller": round(ctl),
                 "ratio_controller_vs_raw": round(ctl / raw, 3),
+                "goal": 0.5,
             }
         )
     )
     rtf = best_of(lambda: closed_loop_rtf(env))
     print(
-        json.dumps({"metric": "closed_loop_real_time_factor", "value": round(rtf, 1), "goal": 20})
+        json.dumps({"metric": "closed_loop_real_time_factor", "value": round(rtf, 1), "goal": 150})
     )
     fps, _ = render_fps(env)
     print(json.dumps({"metric": "render_fps_480x480", "value": round(fps, 1), "goal": 40}))
