@@ -21,7 +21,7 @@ from gavagai.teacher.demos import Episode, speech_episode
 from gavagai.teacher.spec import ExperimentSpec
 
 
-def perceive_demonstrations(episodes: list[Episode], env, progress=None) -> dict[str, BodyRun]:
+def perceive_demonstrations(episodes: list[Episode], env) -> dict[str, BodyRun]:
     """Replay every demonstration through the body; store what the body did.
 
     Episodes that already hold perceived arrays (a dataset replayed before) are
@@ -42,8 +42,6 @@ def perceive_demonstrations(episodes: list[Episode], env, progress=None) -> dict
             "object": run.object,
         }
         runs[ep.id] = run
-    if progress is not None:
-        progress.update(len(todo))
     return runs
 
 

@@ -25,6 +25,7 @@ import itertools
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
@@ -34,10 +35,12 @@ from typing import Any
 __all__ = ["Pool", "deferrable", "map_chunks", "warm_up", "worker_count"]
 
 #: Modules that every worker imports before its first job (the forkserver's preload):
-#: the drawing, the body (``gavagai.body._warm`` also loads its compiled loop) and
-#: the policies that reproductions receive (0.8 s of imports, scikit-learn's, that
-#: each worker would otherwise pay on its first job).
+#: ``gavagai._forkserver`` first (see :func:`die_with_parent`), the drawing, the body
+#: (``gavagai.body._warm`` also loads its compiled loop) and the policies that
+#: reproductions receive (0.8 s of imports, scikit-learn's, that each worker would
+#: otherwise pay on its first job).
 PRELOAD = (
+    "gavagai._forkserver",
     "gavagai",
     "gavagai.evaluation.figures",
     "gavagai.body.render",
@@ -69,6 +72,23 @@ def _init_worker() -> None:
     # terminates the pool); a worker printing its own traceback would only add noise.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def die_with_parent() -> None:
+    """Linux: this process is killed when its parent ends (``PR_SET_PDEATHSIG``).
+
+    The forkserver and every process it forks call it (``gavagai._forkserver``),
+    so none outlives a run's process killed by SIGKILL: a worker forked just
+    then would wait for ever for its job, holding the run's stderr open (and a
+    caller waiting for the run's output would wait for ever too)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    parent, pr_set_pdeathsig = os.getppid(), 1
+    ctypes.CDLL(None).prctl(pr_set_pdeathsig, signal.SIGKILL)
+    if os.getppid() != parent:  # the parent ended before the call above
+        os._exit(1)
 
 
 def _call(module: str, name: str, args: tuple, kwargs: dict) -> Any:
@@ -226,7 +246,10 @@ class _LazyPool:
         self.executor = None
         self.error: BaseException | None = None
         self.ready = threading.Event()
-        threading.Thread(target=self._start, daemon=True).start()
+        # Not a daemon: an interrupted run exits only once the workers being
+        # started are up (killing this thread mid-start would leave a worker
+        # unpickling its queue's lock after the run freed it, printing a traceback).
+        threading.Thread(target=self._start).start()
 
     def _start(self) -> None:
         from concurrent.futures import ProcessPoolExecutor
@@ -240,6 +263,14 @@ class _LazyPool:
             self.error = exc
         finally:
             self.ready.set()
+
+    def terminate(self) -> None:
+        """Stop the workers now (an interrupted :func:`map_chunks`); the next call
+        starts a new pool."""
+        self.error = RuntimeError("the pool was terminated")
+        for process in list(self.executor._processes.values()):
+            process.terminate()
+        self.executor.shutdown(wait=False, cancel_futures=True)
 
 
 _LAZY: dict[int, _LazyPool] = {}
@@ -302,9 +333,8 @@ class _Shared:
                     inflight.popleft()
                     CHUNKS["workers"] += 1
                 except TimeoutError:
-                    if self.stop:
-                        for _, f in inflight:
-                            f.cancel()
+                    if self.stop:  # an error or an interrupt in the calling thread
+                        lazy.terminate()
                         return
         except BaseException as exc:  # handed to the calling thread
             self.error, self.stop = exc, True
