@@ -16,6 +16,7 @@ this process may use.
 
 from __future__ import annotations
 
+import atexit
 import collections
 import contextlib
 import functools
@@ -285,10 +286,22 @@ def _lazy_pool(n: int) -> _LazyPool:
     process's life (workers keep what they loaded: the body's environments) and
     shut down at exit; a broken one is replaced on the next call."""
     with _LAZY_LOCK:
+        if not _LAZY:
+            atexit.register(_shut_down)
         lazy = _LAZY.get(n)
         if lazy is None or lazy.error is not None or _broken(lazy):
             lazy = _LAZY[n] = _LazyPool(n)
         return lazy
+
+
+def _shut_down() -> None:
+    """At exit, while modules still exist (a pool collected later, in the
+    interpreter's teardown, prints an ignored exception)."""
+    with _LAZY_LOCK:
+        for lazy in _LAZY.values():
+            if lazy.executor is not None:
+                lazy.executor.shutdown(wait=True, cancel_futures=True)
+        _LAZY.clear()
 
 
 def _broken(lazy: _LazyPool) -> bool:
