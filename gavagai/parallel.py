@@ -36,7 +36,7 @@ from typing import Any
 __all__ = ["Pool", "deferrable", "map_chunks", "warm_up", "worker_count"]
 
 #: Modules that every worker imports before its first job (the forkserver's preload):
-#: ``gavagai._forkserver`` first (see :func:`die_with_parent`), the drawing, the body
+#: ``gavagai._forkserver`` first (no worker outlives the run), the drawing, the body
 #: (``gavagai.body._warm`` also loads its compiled loop) and the policies that
 #: reproductions receive (0.8 s of imports, scikit-learn's, that each worker would
 #: otherwise pay on its first job).
@@ -76,12 +76,8 @@ def _init_worker() -> None:
 
 
 def die_with_parent() -> None:
-    """Linux: this process is killed when its parent ends (``PR_SET_PDEATHSIG``).
-
-    The forkserver and every process it forks call it (``gavagai._forkserver``),
-    so none outlives a run's process killed by SIGKILL: a worker forked just
-    then would wait for ever for its job, holding the run's stderr open (and a
-    caller waiting for the run's output would wait for ever too)."""
+    """Linux: this process is killed when its parent ends (``PR_SET_PDEATHSIG``):
+    every process the workers' forkserver forks (see ``gavagai._forkserver``)."""
     if not sys.platform.startswith("linux"):
         return
     import ctypes
