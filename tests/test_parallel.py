@@ -200,8 +200,8 @@ def test_a_policy_in_a_framing_registered_at_run_time_runs_here(exp1_episodes):
     from gavagai.perception import framings
 
     demos, _ = exp1_episodes
-    hand = [d.perceived["hand"] for d in demos[:3]]
-    vel = [d.perceived["velocity"] for d in demos[:3]]
+    hand = [d.perceived.hand for d in demos[:3]]
+    vel = [d.perceived.velocity for d in demos[:3]]
     policy, _ = PolicyRecipe().build(hand, vel, "robot", [1.0] * 3)
     copy = pickle.loads(pickle.dumps(policy))
     x = np.array([0.3, -0.2])
