@@ -99,12 +99,13 @@ def main() -> None:
     ap.add_argument("--markdown", type=Path)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        paths = []
+        jobs = []
         for s in parse_seeds(args.seeds):
             p = Path(tmp) / f"random_{s}.toml"
             p.write_text(random_spec_toml(s))
-            paths.append(p)
-        jobs = sweep.expand(paths, [0], [])
+            # The spec's own seed, as `gavagai generate --seed N | gavagai run` uses it
+            # (a sweep seed replaces it; before 2026-12-16 every spec ran with seed 0).
+            jobs += sweep.expand([p], [s], [])
         specs = {j.spec_name: load_spec(j.spec_path) for j in jobs}
         if args.workers > 1:
             sweep.connect_ray(None, args.workers)

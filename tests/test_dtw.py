@@ -123,3 +123,15 @@ def test_input_checks():
     with pytest.raises(ValueError, match="dimensions"):
         pairwise_dtw([np.zeros((3, 2)), np.zeros((3, 3))])
     assert pairwise_dtw([]).shape == (0, 0)
+
+
+@pytest.mark.parametrize("workers", ["1", "2", "3"])
+def test_pairwise_is_the_same_on_any_number_of_threads(monkeypatch, workers):
+    """The threads share pairs, never a pair's computation: bitwise the serial values."""
+    rng = np.random.default_rng(7)
+    seqs = [rng.normal(size=(int(rng.integers(3, 40)), 4)) for _ in range(23)]
+    serial = np.array([[dtw_distance(a, b) if a is not b else 0.0 for b in seqs] for a in seqs])
+    monkeypatch.setenv("GAVAGAI_WORKERS", workers)
+    assert np.array_equal(pairwise_dtw(seqs), serial)
+    assert np.array_equal(pairwise_dtw(seqs[:5], seqs), serial[:5])
+    assert pairwise_dtw(seqs[:0], seqs).shape == (0, 23)

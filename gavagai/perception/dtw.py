@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 __all__ = ["dtw_distance", "pairwise_dtw"]
 
@@ -70,24 +70,48 @@ def _dtw(a: np.ndarray, b: np.ndarray) -> float:
     return prev_cost[m - 1] / prev_len[m - 1]
 
 
-@njit(cache=True)
-def _pairwise(
+@njit(cache=True, parallel=True)
+def _pairs(
     a_data: np.ndarray,
     a_off: np.ndarray,
     b_data: np.ndarray,
     b_off: np.ndarray,
-    symmetric: bool,
+    pairs: np.ndarray,
 ) -> np.ndarray:
+    """DTW of each (i, j) in ``pairs``, across threads: every pair is computed alone,
+    so the values do not depend on the number of threads or their schedule."""
+    out = np.empty(pairs.shape[0])
+    for p in prange(pairs.shape[0]):
+        i, j = pairs[p, 0], pairs[p, 1]
+        out[p] = _dtw(a_data[a_off[i] : a_off[i + 1]], b_data[b_off[j] : b_off[j + 1]])
+    return out
+
+
+def _pairwise(a_data, a_off, b_data, b_off, symmetric: bool) -> np.ndarray:
+    """All pairs (the upper triangle when ``symmetric``), on ``worker_count()`` threads.
+
+    Pairs are listed flat (not row by row) so that threads get equal shares of the
+    triangle. Exactly the values of the serial loop (``tests/test_dtw.py``); at
+    N = 1000 utterances (500k pairs) the serial loop took 56 s here."""
+    import numba
+
+    from gavagai.parallel import worker_count
+
     na, nb = a_off.size - 1, b_off.size - 1
+    i, j = np.triu_indices(na, 1) if symmetric else np.indices((na, nb)).reshape(2, -1)
+    pairs = np.ascontiguousarray(np.stack([i, j], axis=1), dtype=np.int64)
     out = np.zeros((na, nb))
-    for i in range(na):
-        a = a_data[a_off[i] : a_off[i + 1]]
-        start = i + 1 if symmetric else 0
-        for j in range(start, nb):
-            v = _dtw(a, b_data[b_off[j] : b_off[j + 1]])
-            out[i, j] = v
-            if symmetric:
-                out[j, i] = v
+    if len(pairs) == 0:
+        return out
+    threads = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(worker_count(), numba.config.NUMBA_NUM_THREADS)))
+    try:
+        values = _pairs(a_data, a_off, b_data, b_off, pairs)
+    finally:
+        numba.set_num_threads(threads)
+    out[pairs[:, 0], pairs[:, 1]] = values
+    if symmetric:
+        out[pairs[:, 1], pairs[:, 0]] = values
     return out
 
 
