@@ -135,3 +135,16 @@ def test_pairwise_is_the_same_on_any_number_of_threads(monkeypatch, workers):
     assert np.array_equal(pairwise_dtw(seqs), serial)
     assert np.array_equal(pairwise_dtw(seqs[:5], seqs), serial[:5])
     assert pairwise_dtw(seqs[:0], seqs).shape == (0, 23)
+
+
+def test_pairwise_from_several_threads_at_once():
+    """The studio learns in background threads: concurrent calls must not abort the
+    process (numba's workqueue layer does on concurrent parallel launches)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(3)
+    seqs = [rng.normal(size=(int(rng.integers(3, 30)), 3)) for _ in range(30)]
+    want = pairwise_dtw(seqs)
+    with ThreadPoolExecutor(4) as ex:
+        got = list(ex.map(lambda _: pairwise_dtw(seqs), range(8)))
+    assert all(np.array_equal(g, want) for g in got)

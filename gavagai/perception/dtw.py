@@ -16,12 +16,15 @@ is several times faster than librosa (no cost matrix, no backtracking).
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 
 import numpy as np
 from numba import njit, prange
 
 __all__ = ["dtw_distance", "pairwise_dtw"]
+
+_PARALLEL = threading.Lock()
 
 
 @njit(cache=True, fastmath=False)
@@ -103,12 +106,16 @@ def _pairwise(a_data, a_off, b_data, b_off, symmetric: bool) -> np.ndarray:
     out = np.zeros((na, nb))
     if len(pairs) == 0:
         return out
-    threads = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(worker_count(), numba.config.NUMBA_NUM_THREADS)))
-    try:
-        values = _pairs(a_data, a_off, b_data, b_off, pairs)
-    finally:
-        numba.set_num_threads(threads)
+    # One parallel kernel at a time: numba's workqueue threading layer (its
+    # fallback where neither OpenMP nor TBB is found; this machine uses OpenMP)
+    # aborts the process when two threads launch one at once (the studio's jobs).
+    with _PARALLEL:
+        threads = numba.get_num_threads()
+        numba.set_num_threads(max(1, min(worker_count(), numba.config.NUMBA_NUM_THREADS)))
+        try:
+            values = _pairs(a_data, a_off, b_data, b_off, pairs)
+        finally:
+            numba.set_num_threads(threads)
     out[pairs[:, 0], pairs[:, 1]] = values
     if symmetric:
         out[pairs[:, 1], pairs[:, 0]] = values
