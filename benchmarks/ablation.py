@@ -85,6 +85,9 @@ def configurations() -> dict[str, dict[str, bool]]:
     for extra in (("selector",), ("perception",), ("selector", "perception")):
         parts = {**PAPER, "policy": True} | dict.fromkeys(extra, True)
         out["paper+policy+" + "+".join(extra)] = parts
+    # A candidate change, measured on development seeds before any use.
+    for ratio in (2, 4, 8):
+        out[f"default+track_separation_{ratio}"] = {**DEFAULT, "track_separation": ratio}
     return out
 
 
@@ -97,7 +100,9 @@ def build(parts: dict[str, bool]):
             similarity=Similarity(
                 "max" if parts["max_symmetrisation"] else "min", 0.5 if parts["gap"] else None
             ),
-            grouping=DefaultGrouping() if parts["grouping"] else PaperGrouping(),
+            grouping=DefaultGrouping(track_separation=parts.get("track_separation"))
+            if parts["grouping"]
+            else PaperGrouping(),
             selector=DiscriminantSelector() if parts["selector"] else GaussianSelector(),
             policy=PolicyRecipe() if parts["policy"] else PolicyRecipe.paper(20, 2),
             goals=parts["goals"],

@@ -504,3 +504,52 @@ def test_incremental_agglomeration_equals_the_full_recomputation(seed):
     got, want = g._agglomerate(w), _agglomerate_full(g, w)
     assert len(want) > 1
     assert [c.tolist() for c in got] == [c.tolist() for c in want]
+
+
+def circle_tracks(radii, n_each=5, noise=0.01, n_s=50, seed=0):
+    """Tracks of demonstrations drawing circles of the given radii round (0, 0)."""
+    rng = np.random.default_rng(seed)
+    u = np.linspace(0, 2 * np.pi, n_s)
+    out = [
+        np.c_[r * np.cos(u), r * np.sin(u)] + rng.normal(size=(n_s, 2)) * noise
+        for r in radii
+        for _ in range(n_each)
+    ]
+    return np.stack(out)
+
+
+def test_tracks_apart_separates_concentric_circles_not_one_circle():
+    """Concentric circles agree in direction wherever they come close; where they go
+    differs. Two halves of one noisy circle are not apart."""
+    from gavagai.learning.grouping import _tracks_apart
+
+    two = circle_tracks([0.62, 0.77])
+    a, b = list(range(5)), list(range(5, 10))
+    assert _tracks_apart([two], a, b, 4.0)
+    one = circle_tracks([0.7, 0.7])
+    assert not _tracks_apart([one], a, b, 4.0)
+    # The framing where both parts are tightest decides: a second framing in which
+    # the demonstrations scatter cannot hide the gap.
+    scattered = two + np.random.default_rng(1).normal(size=(10, 1, 2))
+    assert _tracks_apart([scattered, two], a, b, 4.0)
+
+
+def test_track_separation_keeps_concentric_circles_apart_in_the_grouping():
+    """Two circle tasks whose directions look alike, beside two unrelated tasks (the
+    background): merged on directions alone, apart with the track test."""
+    labels = np.repeat([0, 1, 2, 3], 5)
+    rng = np.random.default_rng(2)
+    alike = (labels[:, None] < 2) & (labels[None, :] < 2)
+    same = labels[:, None] == labels[None, :]
+    # Same-task pairs a little closer (as measured ones are), so each circle's
+    # demonstrations merge among themselves first and the parts become testable.
+    d = np.where(same, 0.2, np.where(alike, 0.3, 2.0)) * rng.uniform(0.9, 1.1, (20, 20))
+    delta = ((d + d.T) / 2)[None]
+    np.fill_diagonal(delta[0], 0.0)
+    far = circle_tracks([3.0, 5.0], seed=3) + 10.0
+    tracks = [np.concatenate([circle_tracks([0.62, 0.77]), far])]
+    merged = DefaultGrouping().fit(delta, tracks=tracks)
+    assert adjusted_rand_score(labels, merged.labels_) < 1.0
+    assert len(set(merged.labels_[:10])) == 1
+    apart = DefaultGrouping(track_separation=4.0).fit(delta, tracks=tracks)
+    assert adjusted_rand_score(labels, apart.labels_) == 1.0

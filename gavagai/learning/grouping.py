@@ -389,6 +389,16 @@ class DefaultGrouping:
         absolute frame, 1 for an object or start frame, 2 for a concatenation).
         Used only to break ties between framings that the data cannot tell apart;
         ``None`` treats all framings as equally simple (ties go to the lower index).
+    track_separation : float or None
+        Off (``None``) by default. With ``fit(..., tracks=...)``, also refuse a merge
+        of two parts of two or more members each whose tracks, in the framing where
+        both parts are tightest, lie more than this many times their larger own
+        spread apart (:func:`_tracks_apart`): policies that agree in direction
+        wherever they come close (two concentric circles) but go to different
+        places. Development seeds 0-19 of ``gavagai generate`` (docs/learners.md):
+        ratio 2 splits true tasks (tasks recovered 0.856 -> 0.738), 4 helps (ARI
+        0.926 -> 0.938, selection 0.901 -> 0.918, reproduction unchanged), 8
+        changes nothing. Not yet the default: see docs/learners.md.
 
     Attributes
     ----------
@@ -445,11 +455,13 @@ class DefaultGrouping:
         alpha: float = 0.01,
         min_group_size: int = 2,
         framing_complexity: np.ndarray | None = None,
+        track_separation: float | None = None,
     ) -> None:
         self.theta = theta
         self.alpha = alpha
         self.min_group_size = min_group_size
         self.framing_complexity = framing_complexity
+        self.track_separation = track_separation
 
     def fit(
         self,
@@ -480,6 +492,9 @@ class DefaultGrouping:
             raise bad_argument("theta", f"must be in (0, 1), got {self.theta}")
         if not 0 <= self.alpha < 1:
             raise bad_argument("alpha", f"must be in [0, 1), got {self.alpha}")
+        ts = self.track_separation
+        if ts is not None and not (isinstance(ts, int | float) and np.isfinite(ts) and ts > 0):
+            raise bad_argument("track_separation", f"must be None or a ratio > 0, got {ts!r}")
         complexity = self._complexity(n_f)
         tracks = _check_tracks(tracks, n_f, n)
         order = _canonical_order(delta)
@@ -490,7 +505,10 @@ class DefaultGrouping:
             if m.shape != (n,):
                 raise ValueError(f"moved: expected {n} values, got {np.shape(moved)}")
             apart = m[:, None] != m[None, :]
-        clusters = self._agglomerate(w, apart)
+        apart_tracks = None
+        if self.track_separation and tracks is not None:
+            apart_tracks = [t[order] for t in tracks]
+        clusters = self._agglomerate(w, apart, apart_tracks)
         groups = [order[c] for c in clusters if len(c) >= max(self.min_group_size, 2)]
         self.labels_ = _relabel(groups, n)
         self.n_groups_ = len(groups)
@@ -530,7 +548,9 @@ class DefaultGrouping:
             raise bad_argument("framing_complexity", f"needs {n_f} values, got {c.shape}")
         return c
 
-    def _agglomerate(self, w: np.ndarray, apart: np.ndarray | None = None) -> list[np.ndarray]:
+    def _agglomerate(
+        self, w: np.ndarray, apart: np.ndarray | None = None, tracks=None
+    ) -> list[np.ndarray]:
         """Average-linkage merging on ``w`` with one framing per cluster.
 
         The pair scores (best joint framing, gain, link) are kept for every pair of
@@ -553,7 +573,11 @@ class DefaultGrouping:
                 break
             a, b = divmod(int(np.argmax(np.where(ok, st.link, -np.inf))), n)
             a, b = min(a, b), max(a, b)
-            if self._separated(w[st.f_star[a, b]], members[a], members[b]):
+            if self._separated(w[st.f_star[a, b]], members[a], members[b]) or (
+                tracks is not None
+                and min(len(members[a]), len(members[b])) >= 2
+                and _tracks_apart(tracks, members[a], members[b], self.track_separation)
+            ):
                 refused[a, b] = refused[b, a] = True
                 continue
             st.merge(a, b)
@@ -675,6 +699,45 @@ def _track_candidates(tracks: list[np.ndarray], members: np.ndarray, theta: floa
         per_member.append(min(parts, key=lambda e: float(e.mean())))
     error = np.array(per_member).mean(axis=1)  # (F,)
     return error, error <= error.min() / theta
+
+
+def _spread(x: np.ndarray) -> float:
+    """Mean distance from each track's points to the nearest point of the others'."""
+    from scipy.spatial import cKDTree
+
+    m = len(x)
+    return float(
+        np.mean(
+            [
+                cKDTree(np.concatenate([x[j] for j in range(m) if j != i])).query(x[i])[0].mean()
+                for i in range(m)
+            ]
+        )
+    )
+
+
+def _tracks_apart(tracks: list[np.ndarray], a: list[int], b: list[int], ratio: float) -> bool:
+    """Whether two parts, each tight in the framing where both are tightest, lie apart.
+
+    Direction similarity cannot tell two policies apart that agree in direction
+    wherever they come close (two concentric circles); where they go can. In the
+    framing (or part of a concatenation) where the two parts' own spreads sum
+    least, the mean distance of each part's tracks to the other's must exceed
+    ``ratio`` times the larger own spread.
+    """
+    from scipy.spatial import cKDTree
+
+    best = None
+    for t in tracks:
+        for k in range(t.shape[2] // 2):
+            x = t[:, :, 2 * k : 2 * k + 2]
+            sa, sb = _spread(x[a]), _spread(x[b])
+            if best is None or sa + sb < best[0]:
+                best = (sa + sb, x, max(sa, sb))
+    _, x, own = best
+    xa, xb = x[a].reshape(-1, 2), x[b].reshape(-1, 2)
+    across = 0.5 * (cKDTree(xb).query(xa)[0].mean() + cKDTree(xa).query(xb)[0].mean())
+    return bool(across > ratio * own)
 
 
 class _AgglomerationState:

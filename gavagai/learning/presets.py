@@ -139,6 +139,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     goals: bool = True,
     contact: bool = True,
     policy: str = "default",
+    track_separation: float | None = None,
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
     paper's policy recipe on the same groups, to measure that stage alone; see
@@ -155,7 +156,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     return Learner(
         framings,
         similarity=Similarity("max", max_gap),
-        grouping=DefaultGrouping(theta=theta, alpha=alpha),
+        grouping=DefaultGrouping(theta=theta, alpha=alpha, track_separation=track_separation),
         selector=DiscriminantSelector(),
         policy=recipe,
         goals=goals,
