@@ -148,14 +148,6 @@ NO_GROUP = (
 )
 
 
-def select(learner, contexts: np.ndarray) -> np.ndarray:
-    """The group each context calls for. With one group, that group: the learner's
-    discriminant needs two groups to tell apart (it fails with one)."""
-    if learner.n_groups_ == 1:
-        return np.zeros(len(np.atleast_2d(contexts)), int)
-    return learner.select(contexts)
-
-
 def trigger_of(learner, contexts: np.ndarray, names: list[str], g: int) -> dict:
     """Which part of the perceived context calls for group ``g``, by the learner's own
     selector: each channel (object, start, speech, gesture) alone, every other column
@@ -173,7 +165,7 @@ def trigger_of(learner, contexts: np.ndarray, names: list[str], g: int) -> dict:
         cols = [i for i, n in enumerate(names) if _channel(n) == ch]
         X = np.tile(contexts.mean(0), (len(contexts), 1))
         X[:, cols] = contexts[:, cols]
-        hit = select(learner, X) == g
+        hit = learner.select(X) == g
         others = hit[~inside].mean() if (~inside).any() else 0.0
         scores[ch] = round(float(hit[inside].mean() - others), 3)
     channels = sorted((c for c in scores if scores[c] >= 0.75), key=lambda c: -scores[c])
@@ -241,7 +233,7 @@ def test_context(job: Job, model: Model, ep, env, video_dir: Path, learner: str)
     r = model.results[learner]
     job.message, job.progress = "selecting a group", 0.05
     context = r.encoder.transform([ep])
-    g = int(select(r.learner, context)[0])
+    g = int(r.learner.select(context)[0])
     job.message, job.progress = f"reproducing group {g}", 0.15
     run = reproduce(r.learner, g, ep.start, ep.object, env)
     job.message, job.progress = "rendering the video", 0.5
