@@ -565,6 +565,7 @@ class DefaultGrouping:
         # Cannot-links stay valid on cluster representatives: clusters never mix them.
         never = np.zeros((n, n), bool) if apart is None else apart
         members: list[list[int]] = [[i] for i in range(n)]
+        spreads: dict = {}  # the track test's per-part spreads, kept until a part changes
         while True:
             alive = st.alive
             ok = ~refused & ~never & alive[:, None] & alive[None, :]
@@ -576,7 +577,7 @@ class DefaultGrouping:
             if self._separated(w[st.f_star[a, b]], members[a], members[b]) or (
                 tracks is not None
                 and min(len(members[a]), len(members[b])) >= 2
-                and _tracks_apart(tracks, members[a], members[b], self.track_separation)
+                and _tracks_apart(tracks, members[a], members[b], self.track_separation, spreads)
             ):
                 refused[a, b] = refused[b, a] = True
                 continue
@@ -716,24 +717,31 @@ def _spread(x: np.ndarray) -> float:
     )
 
 
-def _tracks_apart(tracks: list[np.ndarray], a: list[int], b: list[int], ratio: float) -> bool:
+def _tracks_apart(
+    tracks: list[np.ndarray], a: list[int], b: list[int], ratio: float, spreads=None
+) -> bool:
     """Whether two parts, each tight in the framing where both are tightest, lie apart.
 
     Direction similarity cannot tell two policies apart that agree in direction
     wherever they come close (two concentric circles); where they go can. In the
     framing (or part of a concatenation) where the two parts' own spreads sum
     least, the mean distance of each part's tracks to the other's must exceed
-    ``ratio`` times the larger own spread.
+    ``ratio`` times the larger own spread. ``spreads`` (a dict) keeps each part's
+    spreads between calls: a cluster is tested against many others before it changes.
     """
     from scipy.spatial import cKDTree
 
+    spreads = {} if spreads is None else spreads
+    parts = [t[:, :, 2 * k : 2 * k + 2] for t in tracks for k in range(t.shape[2] // 2)]
+    for p in (a, b):
+        key = tuple(p)
+        if key not in spreads:
+            spreads[key] = [_spread(x[p]) for x in parts]
+    sa, sb = spreads[tuple(a)], spreads[tuple(b)]
     best = None
-    for t in tracks:
-        for k in range(t.shape[2] // 2):
-            x = t[:, :, 2 * k : 2 * k + 2]
-            sa, sb = _spread(x[a]), _spread(x[b])
-            if best is None or sa + sb < best[0]:
-                best = (sa + sb, x, max(sa, sb))
+    for x, s_a, s_b in zip(parts, sa, sb, strict=True):
+        if best is None or s_a + s_b < best[0]:
+            best = (s_a + s_b, x, max(s_a, s_b))
     _, x, own = best
     xa, xb = x[a].reshape(-1, 2), x[b].reshape(-1, 2)
     across = 0.5 * (cKDTree(xb).query(xa)[0].mean() + cKDTree(xa).query(xb)[0].mean())
