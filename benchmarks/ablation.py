@@ -126,9 +126,10 @@ register_all()  # at import: worker processes import this module too
 
 def spec_for(kind: str, seed: int):
     if kind == "random":
-        path = Path(tempfile.mkdtemp(prefix="ablation-")) / f"random_{seed}.toml"
-        path.write_text(random_spec_toml(seed))
-        return load_spec(path)
+        with tempfile.TemporaryDirectory(prefix="ablation-") as tmp:
+            path = Path(tmp) / f"random_{seed}.toml"
+            path.write_text(random_spec_toml(seed))
+            return load_spec(path)
     return dataclasses.replace(load_spec(ROOT / "experiments" / f"{kind}.toml"), seed=seed)
 
 
