@@ -181,3 +181,31 @@ def test_at_most_makes_every_sequence_a_prototype_when_there_are_few(episode):
         PrototypeProjector(16).fit(seqs[:5])
     with pytest.raises(ValueError, match="width"):
         PrototypeProjector(3, width="median").fit(seqs)
+
+
+def test_max_fit_at_or_above_the_count_changes_nothing(episode):
+    seqs, _ = episode
+    full = PrototypeProjector(3, width="neighbour", random_state=4).fit(seqs)
+    capped = PrototypeProjector(3, width="neighbour", random_state=4, max_fit=len(seqs)).fit(seqs)
+    np.testing.assert_array_equal(capped.prototype_indices_, full.prototype_indices_)
+    assert capped.sigma_ == full.sigma_
+    np.testing.assert_array_equal(capped.fit_indices_, np.arange(len(seqs)))
+
+
+def test_max_fit_finds_prototypes_among_a_seeded_draw(episode):
+    seqs, labels = episode
+    proj = PrototypeProjector(3, width="neighbour", random_state=1, max_fit=9).fit(seqs)
+    drawn = proj.fit_indices_
+    assert len(drawn) == 9 and np.all(np.diff(drawn) > 0)
+    assert set(proj.prototype_indices_) <= set(drawn)
+    # The same as fitting on the drawn sequences alone, for the width ...
+    d = pairwise_dtw([seqs[i] for i in drawn])
+    np.fill_diagonal(d, np.inf)
+    assert proj.sigma_ == pytest.approx(float(np.median(d.min(axis=1))))
+    # ... and the three separated shapes still get one prototype each.
+    assert sorted(labels[proj.prototype_indices_]) == [0, 1, 2]
+    again = PrototypeProjector(3, width="neighbour", random_state=1, max_fit=9).fit(seqs)
+    np.testing.assert_array_equal(again.fit_indices_, drawn)
+    np.testing.assert_array_equal(again.transform(seqs), proj.transform(seqs))
+    with pytest.raises(ValueError, match="max_fit"):
+        PrototypeProjector(3, max_fit=2).fit(seqs)

@@ -1,4 +1,4 @@
-"""``gavagai generate --seed N [--tasks 3-10] > spec.toml``: a random experiment spec."""
+"""``gavagai generate --seed N [--tasks 3-10] [--demos 4-12] > spec.toml``: a random spec."""
 
 from __future__ import annotations
 
@@ -21,22 +21,32 @@ def register(sub) -> None:
     )
     g.add_argument("--seed", type=int, required=True, help="the same seed gives the same spec")
     g.add_argument("--tasks", default="3-10", help="number of tasks, N or MIN-MAX (default 3-10)")
+    g.add_argument(
+        "--demos",
+        default="4-12",
+        help="demonstrations per task, N or MIN-MAX (default 4-12; more than 12, up to "
+        "gavagai.teacher.generate.MAX_DEMOS, is for scale studies: bench_scale.py --run)",
+    )
 
 
-def _task_range(text: str) -> tuple[int, int]:
+def _count_range(text: str, flag: str, lo_bound: int, hi_bound: int) -> tuple[int, int]:
     lo, sep, hi = text.partition("-")
     if not (lo.isdigit() and (not sep or hi.isdigit())):
-        raise InputError(None, "--tasks", f"expected N or MIN-MAX, got {text!r}")
+        raise InputError(None, flag, f"expected N or MIN-MAX, got {text!r}")
     a, b = int(lo), int(hi) if sep else int(lo)
-    if not 1 <= a <= b <= 10:
-        raise InputError(None, "--tasks", f"expected 1 <= MIN <= MAX <= 10, got {text!r}")
+    if not lo_bound <= a <= b <= hi_bound:
+        raise InputError(
+            None, flag, f"expected {lo_bound} <= MIN <= MAX <= {hi_bound}, got {text!r}"
+        )
     return a, b
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from gavagai.teacher.generate import random_spec_toml
+    from gavagai.teacher.generate import MAX_DEMOS, random_spec_toml
 
     if args.seed < 0:
         raise InputError(None, "--seed", f"expected an integer >= 0, got {args.seed}")
-    sys.stdout.write(random_spec_toml(args.seed, tasks=_task_range(args.tasks)))
+    tasks = _count_range(args.tasks, "--tasks", 1, 10)
+    demos = _count_range(args.demos, "--demos", 2, MAX_DEMOS)
+    sys.stdout.write(random_spec_toml(args.seed, tasks=tasks, demos_per_task=demos))
     return 0

@@ -29,6 +29,12 @@ from gavagai.perception.context import ContextEncoder
 #: independent ones, seeds 0-9, docs/learners.md).
 SPEECH_PROTOTYPES = {"paper": 3, "default": 16}
 GESTURE_PROTOTYPES = {"paper": 3, "default": 16}
+#: The default learner finds its prototypes and widths among at most this many of
+#: the demonstrations' utterances (and as many gestures), drawn by the seed: the
+#: fit's DTW matrix grows as the square of the count (``benchmarks/
+#: perception_subset.py`` measures what the draw costs in selection, docs/learners.md
+#: "Perception").
+PERCEPTION_MAX_FIT = 256
 
 #: ``perceive(framings, seed, demos, tests, speech_waves, gesture_episode)``: the
 #: learner's context encoder, fitted. ``demos`` and ``tests`` are
@@ -96,7 +102,7 @@ def default_perceive(framings, seed, demos, tests, speech_waves, gesture_episode
     )
 
 
-def default_encoder(framings, seed) -> ContextEncoder:
+def default_encoder(framings, seed, max_fit: int | None = PERCEPTION_MAX_FIT) -> ContextEncoder:
     """The default learner's context encoder, to be fitted on the demonstrations.
 
     Prototype counts are upper bounds (every perceived sequence is a prototype when
@@ -116,6 +122,7 @@ def default_encoder(framings, seed) -> ContextEncoder:
         width="neighbour",
         quantile=1.0,
         at_most=True,
+        max_fit=max_fit,
     )
 
 

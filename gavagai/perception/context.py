@@ -40,12 +40,13 @@ class ContextEncoder:
         paper's): a random point of the unit cube. ``"still"``: the hand did not
         move, a path with no shape (:func:`gesture_features` of one point), projected
         like any other gesture -- every such episode gets the same features.
-    width, quantile, at_most
-        Passed to both :class:`PrototypeProjector` (the kernel-width rule and
-        whether the prototype counts are upper bounds).
+    width, quantile, at_most, max_fit
+        Passed to both :class:`PrototypeProjector` (the kernel-width rule, whether
+        the prototype counts are upper bounds, and how many perceptions at most the
+        prototypes are found among).
     """
 
-    def __init__(
+    def __init__(  # noqa: PLR0913 (estimator parameters, scikit-learn style)
         self,
         n_speech_prototypes: int = 3,
         n_gesture_prototypes: int = 3,
@@ -55,6 +56,7 @@ class ContextEncoder:
         width: str = "prototype",
         quantile: float = 0.5,
         at_most: bool = False,
+        max_fit: int | None = None,
     ) -> None:
         self.n_speech_prototypes = n_speech_prototypes
         self.n_gesture_prototypes = n_gesture_prototypes
@@ -64,6 +66,7 @@ class ContextEncoder:
         self.width = width
         self.quantile = quantile
         self.at_most = at_most
+        self.max_fit = max_fit
 
     def projector(self, n_prototypes: int) -> PrototypeProjector:
         """A prototype projector with this encoder's width rule (for a channel)."""
@@ -73,6 +76,7 @@ class ContextEncoder:
             width=self.width,
             quantile=self.quantile,
             at_most=self.at_most,
+            max_fit=self.max_fit,
         )
 
     def fit(

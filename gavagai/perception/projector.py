@@ -117,6 +117,12 @@ class PrototypeProjector:
         ask for more). If False, fewer sequences than prototypes is an error.
     n_init : int
         k-medoids restarts; the one with the lowest total distance is kept.
+    max_fit : int or None
+        If set, the prototypes and the width are found among at most this many of
+        the fitted sequences, drawn without replacement by ``random_state`` (the
+        others are only projected). The DTW matrix of the fit grows as the square
+        of the sequences: 1000 utterances took 56 s on one core, 256 take 3.6 s.
+        None (or at least as many as fitted): all of them, nothing drawn.
     random_state : int, numpy.random.Generator or None
         Seeds the k-medoids++ initialisation.
 
@@ -126,6 +132,8 @@ class PrototypeProjector:
         The medoid sequences.
     prototype_indices_ : numpy.ndarray
         Their positions in the fitted list.
+    fit_indices_ : numpy.ndarray
+        Positions of the sequences the prototypes and width were found among.
     sigma_ : float
         The kernel width used.
     inertia_ : float
@@ -143,6 +151,7 @@ class PrototypeProjector:
         width: str = "prototype",
         quantile: float = 0.5,
         at_most: bool = False,
+        max_fit: int | None = None,
     ) -> None:
         self.n_prototypes = n_prototypes
         self.sigma = sigma
@@ -151,6 +160,7 @@ class PrototypeProjector:
         self.width = width
         self.quantile = quantile
         self.at_most = at_most
+        self.max_fit = max_fit
 
     def fit(self, sequences: Sequence[np.ndarray], y=None) -> PrototypeProjector:
         """Find the prototypes (and sigma) among ``sequences``."""
@@ -158,11 +168,12 @@ class PrototypeProjector:
         k = min(self.n_prototypes, len(seqs)) if self.at_most else self.n_prototypes
         if not seqs or len(seqs) < k:
             raise ValueError(f"need at least {max(k, 1)} sequences to find as many prototypes")
-        dist = pairwise_dtw(seqs)
         rng = np.random.default_rng(self.random_state)
+        self.fit_indices_ = self._fit_subset(len(seqs), k, rng)
+        dist = pairwise_dtw([seqs[i] for i in self.fit_indices_])
         idx, inertia = k_medoids(dist, k, rng, n_init=self.n_init)
-        self.prototype_indices_ = idx
-        self.prototypes_ = [seqs[i].copy() for i in idx]
+        self.prototype_indices_ = self.fit_indices_[idx]
+        self.prototypes_ = [seqs[i].copy() for i in self.prototype_indices_]
         self.inertia_ = inertia
         self.n_features_in_ = 1 if seqs[0].ndim == 1 else seqs[0].shape[1]
         if self.sigma is None:
@@ -172,6 +183,14 @@ class PrototypeProjector:
                 raise ValueError(f"sigma must be positive, got {self.sigma}")
             self.sigma_ = float(self.sigma)
         return self
+
+    def _fit_subset(self, n: int, k: int, rng: np.random.Generator) -> np.ndarray:
+        """Indices of the sequences to fit among: all, or ``max_fit`` drawn (sorted)."""
+        if self.max_fit is None or n <= self.max_fit:
+            return np.arange(n)
+        if not isinstance(self.max_fit, int | np.integer) or self.max_fit < k:
+            raise ValueError(f"max_fit must be an integer >= {k} prototypes, got {self.max_fit!r}")
+        return np.sort(rng.choice(n, int(self.max_fit), replace=False))
 
     def _learned_width(self, dist: np.ndarray, idx: np.ndarray) -> float:
         """Sigma from the fitted sequences' distances (the ``width`` rule); 1 if none."""

@@ -72,6 +72,9 @@ _AREA = (-2.5, 3.0, -2.0, 3.0)
 #: more than a push's contact offset plus its runway lead-in (0.2 + 0.25 / 2).
 _GAP = 0.3
 _TRIES = 200
+#: Most demonstrations per task a random spec may ask for: the generality sweeps
+#: draw 4-12; up to 200 is for the scale study (10 tasks x 100, issue 10).
+MAX_DEMOS = 200
 
 
 def _r(x: float, nd: int = 2) -> float:
@@ -218,7 +221,7 @@ def random_spec_dict(seed: int, *, tasks=(3, 10), demos_per_task=(4, 12)) -> dic
     from gavagai.teacher.lasa import lasa_shapes
 
     t_lo, t_hi = _parse_range(tasks, "tasks", 1, 10)
-    d_lo, d_hi = _parse_range(demos_per_task, "demos_per_task", 2, 12)
+    d_lo, d_hi = _parse_range(demos_per_task, "demos_per_task", 2, MAX_DEMOS)
     draw = _Draw(seed)
     for _ in range(_TRIES):
         draw.taken.clear()
@@ -262,7 +265,7 @@ def random_spec_toml(seed: int, *, tasks=(3, 10), demos_per_task=(4, 12)) -> str
     """The TOML text of :func:`random_spec` (what ``gavagai generate`` prints)."""
     ranges = {
         "tasks": _parse_range(tasks, "tasks", 1, 10),
-        "demos_per_task": _parse_range(demos_per_task, "demos_per_task", 2, 12),
+        "demos_per_task": _parse_range(demos_per_task, "demos_per_task", 2, MAX_DEMOS),
     }
     return to_toml(random_spec_dict(seed, **ranges), header=_header(seed, ranges))
 
