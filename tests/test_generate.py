@@ -153,3 +153,17 @@ def test_generate_command_refuses_bad_ranges(capsys):
     assert "--tasks" in capsys.readouterr().err
     assert main(["generate", "--seed", "4", "--tasks", "3"]) == 0
     assert capsys.readouterr().out == random_spec_toml(4, tasks=3)
+
+
+def test_generate_command_draws_scale_studies_and_refuses_past_the_cap(capsys):
+    from gavagai.cli import main
+    from gavagai.teacher.generate import MAX_DEMOS
+
+    assert main(["generate", "--seed", "5", "--tasks", "3", "--demos", "40"]) == 0
+    out = capsys.readouterr().out
+    assert out == random_spec_toml(5, tasks=3, demos_per_task=40)
+    assert "demos_per_task = 40" in out
+    # The default range draws exactly what it drew before --demos existed.
+    assert random_spec_toml(4, tasks=3, demos_per_task=(4, 12)) == random_spec_toml(4, tasks=3)
+    assert main(["generate", "--seed", "0", "--demos", str(MAX_DEMOS + 1)]) == 2
+    assert "--demos" in capsys.readouterr().err

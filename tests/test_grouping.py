@@ -553,3 +553,29 @@ def test_track_separation_keeps_concentric_circles_apart_in_the_grouping():
     assert len(set(merged.labels_[:10])) == 1
     apart = DefaultGrouping(track_separation=4.0).fit(delta, tracks=tracks)
     assert adjusted_rand_score(labels, apart.labels_) == 1.0
+
+
+def _nearest_other_brute(tracks):
+    m = len(tracks)
+    out = np.empty(tracks.shape[:2])
+    for i in range(m):
+        rest = np.concatenate([tracks[j] for j in range(m) if j != i])
+        out[i] = np.sqrt(((tracks[i][:, None, :] - rest[None]) ** 2).sum(-1)).min(axis=1)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_nearest_other_track_point_equals_brute_force(seed):
+    from gavagai.learning.grouping import _nearest_other
+
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(2, 30))
+    # Tracks of two kinds: a bundle of noisy lines, and far-off ones whose own
+    # points are all nearer than any other track's (the fallback path).
+    base = np.linspace(0, 1, 50)[:, None] * rng.normal(size=2)
+    tracks = base + 0.02 * rng.standard_normal((m, 50, 2))
+    tracks[: m // 4] += rng.uniform(5, 50, (m // 4, 1, 2))
+    np.testing.assert_allclose(_nearest_other(tracks), _nearest_other_brute(tracks), atol=1e-12)
+    np.testing.assert_allclose(
+        _nearest_other(tracks, k=3), _nearest_other_brute(tracks), atol=1e-12
+    )

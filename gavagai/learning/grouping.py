@@ -671,15 +671,37 @@ def _track_errors(tracks: np.ndarray) -> np.ndarray:
     on); the start says nothing, since every movement starts at its start and so
     all of them coincide there in the start framing.
     """
+    dist = _nearest_other(tracks)
+    weight = np.linspace(0.0, 1.0, tracks.shape[1])
+    return dist @ weight / weight.sum()
+
+
+def _nearest_other(tracks: np.ndarray, k: int = 16) -> np.ndarray:
+    """Distance from each point of each track to the nearest point of the other tracks.
+
+    ``tracks`` (m, S, d) -> (m, S). One k-d tree of every point, asked for the ``k``
+    nearest; a point whose ``k`` nearest are all its own track's asks a tree of
+    the other tracks alone. Exactly what one tree per track of the others gives
+    (``tests/test_grouping.py``), in one tree instead of m: a group of 100
+    members took 0.14 s per framing that way, m trees of 99 tracks each.
+    """
     from scipy.spatial import cKDTree
 
-    m, n_s, _ = tracks.shape
-    dist = np.empty((m, n_s))
-    for i in range(m):
-        rest = np.concatenate([tracks[j] for j in range(m) if j != i])
-        dist[i] = cKDTree(rest).query(tracks[i])[0]
-    weight = np.linspace(0.0, 1.0, n_s)
-    return dist @ weight / weight.sum()
+    m, n_s, d = tracks.shape
+    if m < 2:
+        return np.full((m, n_s), np.inf)
+    points = tracks.reshape(-1, d)
+    owner = np.repeat(np.arange(m), n_s)
+    k = min(k, len(points))
+    dist, idx = cKDTree(points).query(points, k=k)
+    dist, idx = dist.reshape(len(points), k), idx.reshape(len(points), k)
+    other = owner[idx] != owner[:, None]
+    found = other.any(axis=1)
+    out = np.where(found, dist[np.arange(len(points)), np.argmax(other, axis=1)], np.inf)
+    for i in np.unique(owner[~found]):
+        todo = np.flatnonzero(~found & (owner == i))
+        out[todo] = cKDTree(np.delete(tracks, i, axis=0).reshape(-1, d)).query(points[todo])[0]
+    return out.reshape(m, n_s)
 
 
 def _track_candidates(tracks: list[np.ndarray], members: np.ndarray, theta: float) -> tuple:
@@ -704,17 +726,7 @@ def _track_candidates(tracks: list[np.ndarray], members: np.ndarray, theta: floa
 
 def _spread(x: np.ndarray) -> float:
     """Mean distance from each track's points to the nearest point of the others'."""
-    from scipy.spatial import cKDTree
-
-    m = len(x)
-    return float(
-        np.mean(
-            [
-                cKDTree(np.concatenate([x[j] for j in range(m) if j != i])).query(x[i])[0].mean()
-                for i in range(m)
-            ]
-        )
-    )
+    return float(_nearest_other(x).mean())
 
 
 def _tracks_apart(
