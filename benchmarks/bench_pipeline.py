@@ -75,6 +75,18 @@ def _instrument(timing: dict) -> None:
         setattr(report, name, _timed(timing, key, getattr(report, name)))
 
 
+def _headline(report: dict) -> dict:
+    """Each learner's ARI, tasks recovered, framings, selection and reproduction."""
+    out = {}
+    for name, r in report["learners"].items():
+        g = r["grouping"]
+        out[name] = {"ari": g["ari"], "tasks_recovered": g["tasks_recovered"],
+                     "n_tasks": g["n_tasks"], "n_groups": g["n_groups"],
+                     "framings": r["framing_accuracy"], "selection": r["selection_accuracy"],
+                     "reproduction": r["reproduction"].get("success_rate")}  # fmt: skip
+    return out
+
+
 def child(spec_path: str, video: bool) -> None:
     """One run in this process; prints one JSON object with its stages."""
     import gavagai  # first: selects the GL backend before mujoco loads
@@ -102,6 +114,7 @@ def child(spec_path: str, video: bool) -> None:
                 "report_timing_s": report["timing_s"],
                 "peak_rss_mib": round(rss, 1),
                 "gavagai": gavagai.__file__,
+                "learners": _headline(report),
             }
         )
     )

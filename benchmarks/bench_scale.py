@@ -24,6 +24,16 @@ at N <= 200 with ``speedup`` and ``max_abs_diff`` against the new ones;
 largest N; ``bench="memory"`` the float64 tensor at N = 5000 (``8 F N^2`` bytes) and
 the similarity's tracemalloc peak extrapolated there (fitted as ``c1 N + c2 N^2``);
 ``bench="rss"`` the process's peak resident memory.
+
+``--run`` measures instead a whole ``gavagai run`` without video, both learners,
+of a random spec of 10 tasks x 100 demonstrations (``gavagai generate --seed 5
+--tasks 10 --demos 100``: seed 5 is the lowest development seed whose 1000
+demonstrations fit the loader's 7200 s bound on simulated movement; about 3
+minutes here): ``bench="run"`` with each stage's seconds (the report's
+``timing_s``), the goals of issue 10 (default learner's perception + learning
+<= 60 s, the paper learner's <= 120 s, the whole run <= 600 s), the run's peak
+resident memory, and each learner's ARI, tasks recovered, selection and
+reproduction.
 """
 
 from __future__ import annotations
@@ -209,11 +219,38 @@ def quality(seeds: range, sizes: tuple) -> None:
             )
 
 
+def whole_run(seed: int = 5, tasks: int = 10, demos: int = 100) -> None:
+    """A whole run of a random spec of ``tasks`` x ``demos`` (see the module docstring)."""
+    import tempfile
+
+    from bench_pipeline import _run_child
+
+    from gavagai.teacher.generate import random_spec_toml
+
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory(prefix="bench_scale.") as tmp:
+        path = Path(tmp) / f"random_{seed}.toml"
+        path.write_text(random_spec_toml(seed, tasks=tasks, demos_per_task=demos))
+        result = _run_child(root, str(path), False)
+    t = result["report_timing_s"]
+    learn = {n: t[f"{n}.perception"] + t[f"{n}.learning"] for n in ("default", "paper")}
+    emit({"bench": "run", "seed": seed, "n": tasks * demos, "timing_s": t,
+          "learn_s": {n: round(v, 2) for n, v in learn.items()},
+          "goals_met": {"default_learn_le_60s": learn["default"] <= 60,
+                        "paper_learn_le_120s": learn["paper"] <= 120,
+                        "run_le_600s": result["wall_s"] <= 600},
+          "wall_s": result["wall_s"], "peak_rss_mib": result["peak_rss_mib"],
+          "learners": result["learners"], "load_avg_1min": result["load_avg_1min"]})  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="N = 20, 50, 100 only")
     parser.add_argument("--quality", action="store_true", help="ARI against demos per task")
+    parser.add_argument("--run", action="store_true", help="a whole run, N = 1000, both learners")
     args = parser.parse_args()
+    if args.run:
+        return whole_run()
     # Compile the numba kernels outside the timings.
     s, v, _, _ = experiment1(0, per_task=2)
     for setting in SETTINGS:
