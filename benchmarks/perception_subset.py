@@ -32,7 +32,7 @@ from gavagai.cli.sweep import parse_seeds
 from gavagai.experiment import collect, evaluate_learner, gesture_prototype_episode, learn
 from gavagai.learning import presets
 from gavagai.teacher.demos import speech_episode
-from gavagai.teacher.generate import random_spec_toml
+from gavagai.teacher.generate import NoValidSpec, random_spec_toml
 from gavagai.teacher.spec import load_spec
 
 
@@ -96,7 +96,7 @@ def main() -> None:
     for seed in parse_seeds(args.seeds):
         try:
             rows += run_seed(seed, args)
-        except RuntimeError as exc:  # the generator found no spec of this size
+        except NoValidSpec as exc:  # the generator found no spec of this size
             print(json.dumps({"bench": "perception_subset", "seed": seed, "skipped": str(exc)}))
     exact = {r["seed"]: r["selection"] for r in rows if r["cap"] is None}
     for cap in (None, *args.caps):

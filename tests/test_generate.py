@@ -167,3 +167,7 @@ def test_generate_command_draws_scale_studies_and_refuses_past_the_cap(capsys):
     assert random_spec_toml(4, tasks=3, demos_per_task=(4, 12)) == random_spec_toml(4, tasks=3)
     assert main(["generate", "--seed", "0", "--demos", str(MAX_DEMOS + 1)]) == 2
     assert "--demos" in capsys.readouterr().err
+    # A size no draw of the seed fits is a refusal in one line, not a traceback.
+    assert main(["generate", "--seed", "0", "--tasks", "10", "--demos", "100"]) == 2
+    err = capsys.readouterr().err
+    assert "--demos" in err and "simulate" in err and len(err.strip().splitlines()) == 1

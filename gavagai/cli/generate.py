@@ -42,11 +42,15 @@ def _count_range(text: str, flag: str, lo_bound: int, hi_bound: int) -> tuple[in
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from gavagai.teacher.generate import MAX_DEMOS, random_spec_toml
+    from gavagai.teacher.generate import MAX_DEMOS, NoValidSpec, random_spec_toml
 
     if args.seed < 0:
         raise InputError(None, "--seed", f"expected an integer >= 0, got {args.seed}")
     tasks = _count_range(args.tasks, "--tasks", 1, 10)
     demos = _count_range(args.demos, "--demos", 2, MAX_DEMOS)
-    sys.stdout.write(random_spec_toml(args.seed, tasks=tasks, demos_per_task=demos))
+    try:
+        text = random_spec_toml(args.seed, tasks=tasks, demos_per_task=demos)
+    except NoValidSpec as exc:  # e.g. 10 tasks x 100 demonstrations that would run too long
+        raise InputError(None, "--demos", f"{exc}; try fewer or another --seed") from None
+    sys.stdout.write(text)
     return 0

@@ -131,6 +131,10 @@ class _Retry(Exception):
     """This draw does not fit: draw again from the same stream."""
 
 
+class NoValidSpec(ValueError):
+    """No draw of this seed fits the ranges asked for (the loader refused every one)."""
+
+
 def _region(d: dict):
     return spec_mod._Parser(None).box(d, "region")
 
@@ -223,13 +227,14 @@ def random_spec_dict(seed: int, *, tasks=(3, 10), demos_per_task=(4, 12)) -> dic
     t_lo, t_hi = _parse_range(tasks, "tasks", 1, 10)
     d_lo, d_hi = _parse_range(demos_per_task, "demos_per_task", 2, MAX_DEMOS)
     draw = _Draw(seed)
+    last = ""
     for _ in range(_TRIES):
         draw.taken.clear()
         try:
             return _draw_spec(draw, seed, (t_lo, t_hi), (d_lo, d_hi), tuple(lasa_shapes()))
-        except _Retry:
-            continue
-    raise RuntimeError(f"seed {seed}: no valid spec in {_TRIES} draws")
+        except _Retry as exc:
+            last = str(exc)
+    raise NoValidSpec(f"seed {seed}: no valid spec in {_TRIES} draws (the last: {last})")
 
 
 def _draw_spec(draw: _Draw, seed: int, tasks, demos, shapes) -> dict:
