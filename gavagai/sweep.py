@@ -242,11 +242,21 @@ def connect_ray(address: str | None, workers: int | None) -> None:
 
 
 def disconnect_ray() -> None:
-    """Stop the local Ray (or leave the cluster) if this process joined one."""
+    """Stop the local Ray (or leave the cluster) if this process joined one.
+
+    ``ray.shutdown()`` resets SIGTERM to the default action below Python (sigaction
+    reads SIG_DFL after it while ``signal.getsignal`` still names our handler), so a
+    SIGTERM during the sweep's last writes killed it without a line (exit -15,
+    ``tests/test_sweep.py``): the handlers in place before it are put back.
+    """
+    import signal
     import sys
 
     if "ray" in sys.modules and sys.modules["ray"].is_initialized():
+        saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
         sys.modules["ray"].shutdown()
+        for s, handler in saved.items():
+            signal.signal(s, handler)
 
 
 def check_address(address: str) -> None:

@@ -173,3 +173,31 @@ def test_sigterm_stops_a_ray_sweep_with_one_line(spec, tmp_path):
         err
     )
     assert not (out / "sweep.md").exists() and not list(out.rglob(".gavagai-work.*"))
+
+
+_AFTER_SHUTDOWN = """
+import os, signal, sys, time
+from gavagai import sweep
+from gavagai.io import Interrupted, install_interrupt_handlers
+install_interrupt_handlers()
+sweep.connect_ray(None, 1)
+sweep.disconnect_ray()
+try:
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(1.0)  # the handler runs here; the default action would have killed us
+except Interrupted:
+    sys.exit(0)
+sys.exit(1)
+"""
+
+
+@pytest.mark.slow
+def test_a_sigterm_after_ray_has_shut_down_still_raises_ours():
+    """ray.shutdown() resets SIGTERM to the default action below Python: a signal
+    during a sweep's last writes killed it silently (-15) until the handlers were
+    put back after it."""
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run(
+        [sys.executable, "-c", _AFTER_SHUTDOWN], cwd=root, capture_output=True, timeout=300
+    )
+    assert proc.returncode == 0, (proc.returncode, proc.stderr.decode()[-2000:])
