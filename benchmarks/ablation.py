@@ -24,7 +24,6 @@ import argparse
 import dataclasses
 import json
 import multiprocessing as mp
-import tempfile
 from collections import defaultdict
 from pathlib import Path
 
@@ -50,7 +49,7 @@ from gavagai.learning.presets import (
 from gavagai.learning.selection import DiscriminantSelector, GaussianSelector
 from gavagai.learning.similarity import Similarity
 from gavagai.teacher.demos import speech_episode
-from gavagai.teacher.generate import random_spec_toml
+from gavagai.teacher.generate import random_spec
 from gavagai.teacher.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -126,10 +125,7 @@ register_all()  # at import: worker processes import this module too
 
 def spec_for(kind: str, seed: int):
     if kind == "random":
-        with tempfile.TemporaryDirectory(prefix="ablation-") as tmp:
-            path = Path(tmp) / f"random_{seed}.toml"
-            path.write_text(random_spec_toml(seed))
-            return load_spec(path)
+        return random_spec(seed)
     return dataclasses.replace(load_spec(ROOT / "experiments" / f"{kind}.toml"), seed=seed)
 
 

@@ -21,7 +21,6 @@ import argparse
 import dataclasses
 import json
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -32,8 +31,7 @@ from gavagai.cli.sweep import parse_seeds
 from gavagai.experiment import collect, evaluate_learner, gesture_prototype_episode, learn
 from gavagai.learning import presets
 from gavagai.teacher.demos import speech_episode
-from gavagai.teacher.generate import NoValidSpec, random_spec_toml
-from gavagai.teacher.spec import load_spec
+from gavagai.teacher.generate import NoValidSpec, random_spec
 
 
 def perceiver(cap: int | None):
@@ -58,15 +56,9 @@ def register(caps) -> None:
             )
 
 
-def spec_for(seed: int, tasks: int, demos: int, tests: int):
-    with tempfile.TemporaryDirectory(prefix="perception-subset-") as tmp:
-        path = Path(tmp) / f"random_{seed}.toml"
-        path.write_text(random_spec_toml(seed, tasks=tasks, demos_per_task=demos))
-        return dataclasses.replace(load_spec(path), tests_per_task=tests)
-
-
 def run_seed(seed: int, args) -> list[dict]:
-    spec = spec_for(seed, args.tasks, args.demos, args.tests)
+    spec = random_spec(seed, tasks=args.tasks, demos_per_task=args.demos)
+    spec = dataclasses.replace(spec, tests_per_task=args.tests)
     data = collect(spec)
     waves, gest = speech_episode(spec), gesture_prototype_episode(spec)
     rows = []

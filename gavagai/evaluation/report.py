@@ -7,6 +7,7 @@ the same demonstrations, next to what the paper reports.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -110,12 +111,7 @@ class GroupSummary:
     true_tasks: list[str]
 
     def to_json(self) -> dict:
-        return {
-            "group": self.group,
-            "framing": self.framing,
-            "members": self.members,
-            "true_tasks": self.true_tasks,
-        }
+        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True)

@@ -186,10 +186,12 @@ class PrototypeProjector:
 
     def _fit_subset(self, n: int, k: int, rng: np.random.Generator) -> np.ndarray:
         """Indices of the sequences to fit among: all, or ``max_fit`` drawn (sorted)."""
-        if self.max_fit is None or n <= self.max_fit:
+        if self.max_fit is None:
             return np.arange(n)
         if not isinstance(self.max_fit, int | np.integer) or self.max_fit < k:
             raise ValueError(f"max_fit must be an integer >= {k} prototypes, got {self.max_fit!r}")
+        if n <= self.max_fit:
+            return np.arange(n)
         return np.sort(rng.choice(n, int(self.max_fit), replace=False))
 
     def _learned_width(self, dist: np.ndarray, idx: np.ndarray) -> float:
