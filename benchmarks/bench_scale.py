@@ -28,12 +28,12 @@ the similarity's tracemalloc peak extrapolated there (fitted as ``c1 N + c2 N^2`
 ``--run`` measures instead a whole ``gavagai run`` without video, both learners,
 of a random spec of 10 tasks x 100 demonstrations (``gavagai generate --seed 5
 --tasks 10 --demos 100``: seed 5 is the lowest development seed whose 1000
-demonstrations fit the loader's 7200 s bound on simulated movement; about 3
-minutes here): ``bench="run"`` with each stage's seconds (the report's
-``timing_s``), the goals of issue 10 (default learner's perception + learning
-<= 60 s, the paper learner's <= 120 s, the whole run <= 600 s), the run's peak
-resident memory, and each learner's ARI, tasks recovered, selection and
-reproduction.
+demonstrations fit the loader's 7200 s bound on simulated movement; ``--seed
+1000`` is the lowest reporting seed that fits; about 3 minutes here):
+``bench="run"`` with each stage's seconds (the report's ``timing_s``), the goals
+of issue 10 (default learner's perception + learning <= 60 s, the paper
+learner's <= 120 s, the whole run <= 600 s), the run's peak resident memory, and
+each learner's ARI, tasks recovered, selection and reproduction.
 """
 
 from __future__ import annotations
@@ -248,9 +248,12 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="N = 20, 50, 100 only")
     parser.add_argument("--quality", action="store_true", help="ARI against demos per task")
     parser.add_argument("--run", action="store_true", help="a whole run, N = 1000, both learners")
+    parser.add_argument(
+        "--seed", type=int, default=5, help="--run's spec seed (5: development; 1000: reporting)"
+    )
     args = parser.parse_args()
     if args.run:
-        return whole_run()
+        return whole_run(args.seed)
     # Compile the numba kernels outside the timings.
     s, v, _, _ = experiment1(0, per_task=2)
     for setting in SETTINGS:
