@@ -4,8 +4,9 @@ The default learner differs from the paper's in six parts (``docs/learners.md``)
 perception (prototypes and widths from the demonstrations' own sounds and
 gestures), the similarity's symmetrisation (max instead of min) and its gap
 (``max_gap``), the grouping (agglomerative with a gap test instead of Algorithm 1;
-it alone can see goals and contact, which are two more changes), the selector
-(shrinkage discriminant instead of per-dimension Gaussians) and the policy recipe.
+it alone can see goals and contact and keep cohesive parts apart, three more
+changes), the selector (shrinkage discriminant instead of per-dimension Gaussians)
+and the policy recipe.
 Each change is applied alone to the paper learner (``paper+X``) and removed alone
 from the default (``default-X``); every configuration learns from the same
 replayed demonstrations and reproduces the same tests of each run.
@@ -62,12 +63,13 @@ PAPER = {
     "grouping": False,
     "goals": False,
     "contact": False,
+    "cohesion": False,
     "selector": False,
     "policy": False,
 }
 DEFAULT = dict.fromkeys(PAPER, True)
 #: Changes that exist only inside the default grouping (applied with it).
-INSIDE_GROUPING = ("goals", "contact")
+INSIDE_GROUPING = ("goals", "contact", "cohesion")
 
 
 def configurations() -> dict[str, dict[str, bool]]:
@@ -99,7 +101,10 @@ def build(parts: dict[str, bool]):
             similarity=Similarity(
                 "max" if parts["max_symmetrisation"] else "min", 0.5 if parts["gap"] else None
             ),
-            grouping=DefaultGrouping(track_separation=parts.get("track_separation"))
+            grouping=DefaultGrouping(
+                track_separation=parts.get("track_separation"),
+                cohesion=0.5 if parts["cohesion"] else None,
+            )
             if parts["grouping"]
             else PaperGrouping(),
             selector=DiscriminantSelector() if parts["selector"] else GaussianSelector(),

@@ -449,6 +449,18 @@ def test_fast_paper_step_matches_the_reference_with_duplicated_demonstrations():
     np.testing.assert_allclose(fast.memberships_, ref.memberships_, rtol=1e-9, atol=1e-12)
 
 
+def _mean_pair(w_f: np.ndarray, part: list[int]) -> float:
+    return float(w_f[np.ix_(part, part)][np.triu_indices(len(part), 1)].mean())
+
+
+def _incohesive_brute(grouping, w, f, a, b) -> bool:
+    """The cohesion rule from the members' pair similarities themselves."""
+    if grouping.cohesion is None or min(len(a), len(b)) < grouping.cohesion_min_part:
+        return False
+    own = min(max(_mean_pair(w_f, p) for w_f in w) for p in (a, b))
+    return float(w[f][np.ix_(a, b)].mean()) < grouping.cohesion * own
+
+
 def _agglomerate_full(grouping: DefaultGrouping, w: np.ndarray) -> list[np.ndarray]:
     """The merging loop as first written: every pair's scores recomputed at every merge
     (the oracle for the incremental version)."""
@@ -468,7 +480,9 @@ def _agglomerate_full(grouping: DefaultGrouping, w: np.ndarray) -> list[np.ndarr
             break
         a, b = divmod(int(np.argmax(np.where(ok, link, -np.inf))), n)
         a, b = min(a, b), max(a, b)
-        if grouping._separated(w[f_star[a, b]], members[a], members[b]):
+        if _incohesive_brute(grouping, w, f_star[a, b], members[a], members[b]) or (
+            grouping._separated(w[f_star[a, b]], members[a], members[b])
+        ):
             refused[a, b] = refused[b, a] = True
             continue
         within[:, a] += within[:, b] + cross[:, a, b]
@@ -484,8 +498,9 @@ def _agglomerate_full(grouping: DefaultGrouping, w: np.ndarray) -> list[np.ndarr
     return [np.array(sorted(members[c])) for c in np.flatnonzero(alive)]
 
 
+@pytest.mark.parametrize("cohesion", [None, 0.5, 0.9])
 @pytest.mark.parametrize("seed", range(6))
-def test_incremental_agglomeration_equals_the_full_recomputation(seed):
+def test_incremental_agglomeration_equals_the_full_recomputation(seed, cohesion):
     """Same merges, same clusters, on weights of grouped structure plus noise."""
     from gavagai.learning.grouping import _background_weights
 
@@ -499,7 +514,7 @@ def test_incremental_agglomeration_equals_the_full_recomputation(seed):
     delta = (delta + delta.transpose(0, 2, 1)) / 2
     for f in range(n_f):
         np.fill_diagonal(delta[f], 0.0)
-    g = DefaultGrouping()
+    g = DefaultGrouping(cohesion=cohesion)
     w = _background_weights(delta, g.theta)
     got, want = g._agglomerate(w), _agglomerate_full(g, w)
     assert len(want) > 1
@@ -579,3 +594,53 @@ def test_nearest_other_track_point_equals_brute_force(seed):
     np.testing.assert_allclose(
         _nearest_other(tracks, k=3), _nearest_other_brute(tracks), atol=1e-12
     )
+
+
+def alike_tasks_delta(per_task: int, seed: int = 0) -> np.ndarray:
+    """Four tasks in one framing; tasks 0 and 1 alike (cross pairs 4x closer than
+    the background, so the gap test does not apply) but far less than inside."""
+    labels = np.repeat(np.arange(4), per_task)
+    same = labels[:, None] == labels[None, :]
+    alike = (labels[:, None] < 2) & (labels[None, :] < 2)
+    rng = np.random.default_rng(seed)
+    d = np.where(same, 0.05, np.where(alike, 0.2, 1.0)) * rng.uniform(0.9, 1.1, same.shape)
+    delta = ((d + d.T) / 2)[None]
+    np.fill_diagonal(delta[0], 0.0)
+    return delta
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_cohesion_keeps_two_large_alike_tasks_apart(seed):
+    """w inside log(10) = 2.3, across log(2.5) = 0.92 > log 2: merged on summed
+    evidence without the rule, apart with it (ratio 0.4 < 0.5)."""
+    labels = np.repeat(np.arange(4), 8)
+    delta = alike_tasks_delta(8, seed)
+    merged = DefaultGrouping(cohesion=None).fit(delta)
+    assert len(set(merged.labels_[:16])) == 1
+    apart = DefaultGrouping().fit(delta)
+    assert adjusted_rand_score(labels, apart.labels_) == 1.0
+
+
+def test_cohesion_spares_parts_smaller_than_its_minimum():
+    """With four demonstrations per task the parts never reach five members, so the
+    same two tasks merge: the rule's known limit (docs/learners.md, "Cohesion")."""
+    delta = alike_tasks_delta(4)
+    assert len(set(DefaultGrouping().fit(delta).labels_[:8])) == 1
+    low = DefaultGrouping(cohesion_min_part=4).fit(delta)
+    assert adjusted_rand_score(np.repeat(np.arange(4), 4), low.labels_) == 1.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"cohesion": 1.5}, "cohesion"),
+        ({"cohesion": 0}, "cohesion"),
+        ({"cohesion": "half"}, "cohesion"),
+        ({"cohesion_min_part": 1}, "cohesion_min_part"),
+        ({"cohesion_min_part": 2.5}, "cohesion_min_part"),
+        ({"cohesion_min_part": True}, "cohesion_min_part"),
+    ],
+)
+def test_bad_cohesion_parameters_are_refused(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        DefaultGrouping(**kwargs).fit(alike_tasks_delta(4))

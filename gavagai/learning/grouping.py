@@ -364,7 +364,15 @@ class DefaultGrouping:
       significantly less similar than the pairs inside them (one-sided exact
       Mann-Whitney test at level ``alpha``). Two tight groups, or a tight group
       and a loose hanger-on, then stay apart even when they look alike compared
-      with the background.
+      with the background;
+    * the merge does not join two cohesive parts that are much less alike to
+      each other than to themselves: when both parts have at least
+      ``cohesion_min_part`` members, the mean cross-pair similarity must be at
+      least ``cohesion`` times the mean pair similarity inside the less cohesive
+      part (each part in its own best framing). Evidence is summed, so without
+      this rule two large tasks whose directions agree within a few degrees
+      merge as soon as their 100 x 100 cross pairs are clearly alike, whatever
+      the parts lose (docs/learners.md, "Cohesion").
 
     Merges run in decreasing order of mean cross-pair similarity until none
     qualifies. There is no number of tasks and no distance threshold in units of
@@ -389,6 +397,19 @@ class DefaultGrouping:
         absolute frame, 1 for an object or start frame, 2 for a concatenation).
         Used only to break ties between framings that the data cannot tell apart;
         ``None`` treats all framings as equally simple (ties go to the lower index).
+    cohesion : float or None
+        Ratio of the mean cross-pair similarity to the mean inside the less
+        cohesive part below which two parts of ``cohesion_min_part`` or more are
+        kept apart; ``None`` switches the rule off. 0.5 (the scale of ``theta``:
+        half as alike) was the best of 0.4, 0.5 and 0.6 on development seeds
+        0-39 of ``gavagai generate`` (docs/learners.md, "Cohesion").
+    cohesion_min_part : int
+        Parts smaller than this are never kept apart by ``cohesion``. The mean
+        inside a part grown closest pair first is biased upwards, the more so the
+        smaller the part: on development seeds 0-39, 3.5 %, 7.6 % and 10 % of the
+        merges of two parts of one task with a smaller part of 2, 3 and 4 members
+        fall below ratio 0.5, none of 18 with 5 or more (and none of 172 in
+        a run of 10 tasks x 100 demonstrations).
     track_separation : float or None
         Off (``None``) by default. With ``fit(..., tracks=...)``, also refuse a merge
         of two parts of two or more members each whose tracks, in the framing where
@@ -456,9 +477,13 @@ class DefaultGrouping:
         min_group_size: int = 2,
         framing_complexity: np.ndarray | None = None,
         track_separation: float | None = None,
+        cohesion: float | None = 0.5,
+        cohesion_min_part: int = 5,
     ) -> None:
         self.theta = theta
         self.alpha = alpha
+        self.cohesion = cohesion
+        self.cohesion_min_part = cohesion_min_part
         self.min_group_size = min_group_size
         self.framing_complexity = framing_complexity
         self.track_separation = track_separation
@@ -488,13 +513,7 @@ class DefaultGrouping:
         """
         delta = _check_delta(Delta)
         n_f, n, _ = delta.shape
-        if not 0 < self.theta < 1:
-            raise bad_argument("theta", f"must be in (0, 1), got {self.theta}")
-        if not 0 <= self.alpha < 1:
-            raise bad_argument("alpha", f"must be in [0, 1), got {self.alpha}")
-        ts = self.track_separation
-        if ts is not None and not (isinstance(ts, int | float) and np.isfinite(ts) and ts > 0):
-            raise bad_argument("track_separation", f"must be None or a ratio > 0, got {ts!r}")
+        self.check_params()
         complexity = self._complexity(n_f)
         tracks = _check_tracks(tracks, n_f, n)
         order = _canonical_order(delta)
@@ -540,6 +559,23 @@ class DefaultGrouping:
         """Fit and return ``labels_``."""
         return self.fit(Delta).labels_
 
+    def check_params(self) -> DefaultGrouping:
+        """Raise ``ValueError`` naming the first invalid parameter (``fit`` calls it;
+        a learner preset calls it at construction, so a bad ``--set`` fails early)."""
+        if not 0 < self.theta < 1:
+            raise bad_argument("theta", f"must be in (0, 1), got {self.theta}")
+        if not 0 <= self.alpha < 1:
+            raise bad_argument("alpha", f"must be in [0, 1), got {self.alpha}")
+        ts = self.track_separation
+        if ts is not None and not (isinstance(ts, int | float) and np.isfinite(ts) and ts > 0):
+            raise bad_argument("track_separation", f"must be None or a ratio > 0, got {ts!r}")
+        c, k = self.cohesion, self.cohesion_min_part
+        if c is not None and not (isinstance(c, int | float) and 0 < c < 1):
+            raise bad_argument("cohesion", f"must be None or a ratio in (0, 1), got {c!r}")
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 2:
+            raise bad_argument("cohesion_min_part", f"must be an integer >= 2, got {k!r}")
+        return self
+
     def _complexity(self, n_f: int) -> np.ndarray:
         if self.framing_complexity is None:
             return np.zeros(n_f)
@@ -570,6 +606,8 @@ class DefaultGrouping:
             alive = st.alive
             ok = ~refused & ~never & alive[:, None] & alive[None, :]
             ok &= (st.gain > 0) & (st.link > 0)
+            if self.cohesion is not None:
+                ok &= ~st.incohesive(self.cohesion, self.cohesion_min_part)
             if not ok.any():
                 break
             a, b = divmod(int(np.argmax(np.where(ok, st.link, -np.inf))), n)
@@ -781,6 +819,19 @@ class _AgglomerationState:
         self.link = np.take_along_axis(self.cross, self.f_star[None], axis=0)[0] / np.outer(
             self.size, self.size
         )
+
+    def incohesive(self, ratio: float, min_part: int) -> np.ndarray:
+        """Pairs of clusters of ``min_part`` or more whose mean cross similarity (in the
+        merged framing) is below ``ratio`` times the less cohesive one's own mean
+        pair similarity (in its own best framing)."""
+        out = np.zeros(self.link.shape, dtype=bool)
+        big = np.flatnonzero(self.alive & (self.size >= min_part))  # few: only those are tested
+        if len(big) > 1:
+            n = self.size[big]
+            own = self.best_self[big] / (n * (n - 1) / 2)
+            link = self.link[np.ix_(big, big)]
+            out[np.ix_(big, big)] = link < ratio * np.minimum(own[:, None], own[None, :])
+        return out
 
     def merge(self, a: int, b: int) -> None:
         """Merge b into a, then recompute a's row and column of the scores."""

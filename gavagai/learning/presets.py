@@ -147,6 +147,8 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     contact: bool = True,
     policy: str = "default",
     track_separation: float | None = None,
+    cohesion: float | None = 0.5,
+    cohesion_min_part: int = 5,
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
     paper's policy recipe on the same groups, to measure that stage alone; see
@@ -163,7 +165,13 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     return Learner(
         framings,
         similarity=Similarity("max", max_gap),
-        grouping=DefaultGrouping(theta=theta, alpha=alpha, track_separation=track_separation),
+        grouping=DefaultGrouping(
+            theta=theta,
+            alpha=alpha,
+            track_separation=track_separation,
+            cohesion=cohesion,
+            cohesion_min_part=cohesion_min_part,
+        ).check_params(),
         selector=DiscriminantSelector(),
         policy=recipe,
         goals=goals,
