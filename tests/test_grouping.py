@@ -498,7 +498,7 @@ def _agglomerate_full(grouping: DefaultGrouping, w: np.ndarray) -> list[np.ndarr
     return [np.array(sorted(members[c])) for c in np.flatnonzero(alive)]
 
 
-@pytest.mark.parametrize("cohesion", [None, 0.5, 0.9])
+@pytest.mark.parametrize("cohesion", [None, 0.4, 0.9])
 @pytest.mark.parametrize("seed", range(6))
 def test_incremental_agglomeration_equals_the_full_recomputation(seed, cohesion):
     """Same merges, same clusters, on weights of grouped structure plus noise."""
@@ -597,13 +597,13 @@ def test_nearest_other_track_point_equals_brute_force(seed):
 
 
 def alike_tasks_delta(per_task: int, seed: int = 0) -> np.ndarray:
-    """Four tasks in one framing; tasks 0 and 1 alike (cross pairs 4x closer than
+    """Four tasks in one framing; tasks 0 and 1 alike (cross pairs 5x closer than
     the background, so the gap test does not apply) but far less than inside."""
     labels = np.repeat(np.arange(4), per_task)
     same = labels[:, None] == labels[None, :]
     alike = (labels[:, None] < 2) & (labels[None, :] < 2)
     rng = np.random.default_rng(seed)
-    d = np.where(same, 0.05, np.where(alike, 0.2, 1.0)) * rng.uniform(0.9, 1.1, same.shape)
+    d = np.where(same, 0.02, np.where(alike, 0.2, 1.0)) * rng.uniform(0.9, 1.1, same.shape)
     delta = ((d + d.T) / 2)[None]
     np.fill_diagonal(delta[0], 0.0)
     return delta
@@ -611,8 +611,8 @@ def alike_tasks_delta(per_task: int, seed: int = 0) -> np.ndarray:
 
 @pytest.mark.parametrize("seed", range(3))
 def test_cohesion_keeps_two_large_alike_tasks_apart(seed):
-    """w inside log(10) = 2.3, across log(2.5) = 0.92 > log 2: merged on summed
-    evidence without the rule, apart with it (ratio 0.4 < 0.5)."""
+    """w inside log(25) = 3.2, across log(2.5) = 0.92 > log 2: merged on summed
+    evidence without the rule, apart with it (ratio 0.29 < 0.4)."""
     labels = np.repeat(np.arange(4), 8)
     delta = alike_tasks_delta(8, seed)
     merged = DefaultGrouping(cohesion=None).fit(delta)

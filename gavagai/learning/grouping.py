@@ -400,16 +400,17 @@ class DefaultGrouping:
     cohesion : float or None
         Ratio of the mean cross-pair similarity to the mean inside the less
         cohesive part below which two parts of ``cohesion_min_part`` or more are
-        kept apart; ``None`` switches the rule off. 0.5 (the scale of ``theta``:
-        half as alike) was the best of 0.4, 0.5 and 0.6 on development seeds
-        0-39 of ``gavagai generate`` (docs/learners.md, "Cohesion").
+        kept apart; ``None`` switches the rule off. 0.4 was the best of 0.25-0.5
+        over four development sets of ``gavagai generate`` (seeds 0-39 and 40-79
+        at 4-12 demonstrations per task, 0-9 at 10 x 50, seed 5 at 10 x 100):
+        0.5 splits tasks of 50 demonstrations (docs/learners.md, "Cohesion").
     cohesion_min_part : int
         Parts smaller than this are never kept apart by ``cohesion``. The mean
         inside a part grown closest pair first is biased upwards, the more so the
-        smaller the part: on development seeds 0-39, 3.5 %, 7.6 % and 10 % of the
-        merges of two parts of one task with a smaller part of 2, 3 and 4 members
-        fall below ratio 0.5, none of 18 with 5 or more (and none of 172 in
-        a run of 10 tasks x 100 demonstrations).
+        smaller the part: in the merges the grouping made without the rule
+        (development seeds 0-39, 0-9 at 10 x 50, 5 at 10 x 100), within-task
+        merges below ratio 0.4 occur with a smaller part of 2-4 members (11 of
+        1516), none with 5 or more (0 of 566).
     track_separation : float or None
         Off (``None``) by default. With ``fit(..., tracks=...)``, also refuse a merge
         of two parts of two or more members each whose tracks, in the framing where
@@ -477,7 +478,7 @@ class DefaultGrouping:
         min_group_size: int = 2,
         framing_complexity: np.ndarray | None = None,
         track_separation: float | None = None,
-        cohesion: float | None = 0.5,
+        cohesion: float | None = 0.4,
         cohesion_min_part: int = 5,
     ) -> None:
         self.theta = theta

@@ -147,7 +147,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     contact: bool = True,
     policy: str = "default",
     track_separation: float | None = None,
-    cohesion: float | None = 0.5,
+    cohesion: float | None = 0.4,
     cohesion_min_part: int = 5,
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
