@@ -103,6 +103,21 @@ def test_grouped_demonstrations_size_follows_rows_and_columns(tmp_path, demo_dat
     assert img.shape[0] - other.shape[0] == pytest.approx(F._PANEL_IN * DPI, abs=2)
 
 
+def test_grouped_demonstrations_draws_only_the_largest_groups(tmp_path, demo_data):
+    """max_groups=2 of groups 0-2 (2, 2 and 1 members): groups 0 and 1 and the
+    ungrouped row are drawn, group 2's colour nowhere, and the figure is one row
+    shorter (plus the title's third line)."""
+    d = demo_data
+    full = _image(_grouped(tmp_path, d))
+    capped = _image(_grouped(tmp_path, d, "c.png", max_groups=2))
+    assert full.shape[0] - capped.shape[0] == pytest.approx((F._PANEL_IN - 0.2) * DPI, abs=2)
+    assert _has_colour(capped, F.group_colour(0)) and _has_colour(capped, F.group_colour(1))
+    assert not _has_colour(capped, F.group_colour(2))
+    assert _has_colour(capped, F._NEUTRAL[F.UNGROUPED])
+    with pytest.raises(ValueError, match="max_groups"):
+        _grouped(tmp_path, d, "bad.png", max_groups=0)
+
+
 def test_membership_matrix(tmp_path, demo_data):
     rng = np.random.default_rng(1)
     m = rng.uniform(size=(6, 6))

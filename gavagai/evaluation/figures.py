@@ -84,9 +84,14 @@ _STYLE = {
     "figure.titleweight": "bold",
     "axes.linewidth": 0.8,
     "image.interpolation": "nearest",
+    # A fixed title height: the automatic one measures every y tick label of the
+    # axes to dodge an offset text no panel has (a third of a grid's drawing time).
+    "axes.titley": 1.0,
     "svg.hashsalt": "gavagai",
 }
 _PANEL_IN = 2.3  # side of one spatial panel, inches
+#: Rows of the grouped-demonstrations figure at most (about 40 inches of groups).
+MAX_GROUP_ROWS = 16
 _DEFAULT_DPI = 110
 
 
@@ -336,6 +341,7 @@ def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
     gestures: np.ndarray | None = None,
     title: str = "",
     dpi: float = _DEFAULT_DPI,
+    max_groups: int = MAX_GROUP_ROWS,
 ) -> Path:
     """The found groups, each drawn in every candidate framing, with their contexts (fig. 5/7).
 
@@ -371,6 +377,11 @@ def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
         Projected gesture context: an extra column when given.
     title : str
     dpi : float
+    max_groups : int
+        At most this many groups get a row, the largest (ties: the lower index);
+        the title counts the others and their demonstrations. A learner that
+        splits 1000 demonstrations into a hundred groups would otherwise draw a
+        figure 30,000 pixels tall.
 
     Returns
     -------
@@ -383,13 +394,14 @@ def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
         src, len(labels), objects, speech, starts, gestures
     )
     rows, empty = _group_rows(src, labels, len(group_names))
+    rows, hidden = _largest_rows(src, rows, labels, max_groups)
     contexts: list[tuple[str, np.ndarray]] = [("speech", speech), ("positions", objects)]
     if gestures is not None:
         contexts.append(("gesture", gestures))
     grid = _GroupGrid.of(paths, dims, contexts, objects, starts)
 
     with _style():
-        fig, axes = _group_grid(len(rows), list(paths), contexts)
+        fig, axes = _group_grid(len(rows), list(paths), contexts, 0.2 if hidden else 0.0)
         for r, g in enumerate(rows):
             label = UNGROUPED if g < 0 else str(group_names[g])
             chosen = group_framings[g] if g >= 0 else None
@@ -400,6 +412,12 @@ def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
         sub = "each group in every framing; ★ = framing chosen for the group; ● = start"
         if empty:
             sub += f"; empty groups not shown: {', '.join(str(g) for g in empty)}"
+        if hidden:
+            n_hidden = int(np.isin(labels, hidden).sum())
+            sub += (
+                f"\n{len(hidden)} smaller groups not shown ({n_hidden} demonstrations; "
+                f"the {max_groups} largest are)"
+            )
         _suptitle(fig, f"{head}\n{sub}", fontsize=11)
         return _save(fig, path, dpi)
 
@@ -424,6 +442,20 @@ def _group_rows(src, labels: np.ndarray, n_groups: int) -> tuple[list[int], list
     if not rows:
         raise _bad(src, "labels", "no demonstrations to draw")
     return rows, empty
+
+
+def _largest_rows(src, rows: list[int], labels: np.ndarray, max_groups) -> tuple[list, list]:
+    """At most ``max_groups`` group rows, the largest, in their order; -1 stays last."""
+    if isinstance(max_groups, bool) or not isinstance(max_groups, int | np.integer):
+        raise _bad(src, "max_groups", f"must be an integer >= 1, got {max_groups!r}")
+    if max_groups < 1:
+        raise _bad(src, "max_groups", f"must be an integer >= 1, got {max_groups!r}")
+    groups = [g for g in rows if g >= 0]
+    if len(groups) <= max_groups:
+        return rows, []
+    by_size = sorted(groups, key=lambda g: (-int(np.sum(labels == g)), g))
+    kept = set(by_size[:max_groups])
+    return [g for g in rows if g < 0 or g in kept], sorted(set(groups) - kept)
 
 
 @dataclass(frozen=True)
@@ -473,7 +505,8 @@ class _GroupGrid:
                 continue
             _context_panel(ax, data, members, colour, self.ctx_lims[name], name)
             first = f"\n(first {min(3, data.shape[1])} comp.)" if r == 0 else ""
-            ax.set_title(f"{name} context{first}", color="0.25")
+            with mpl.rc_context({"axes.titley": None} if ax.name == "3d" else {}):
+                ax.set_title(f"{name} context{first}", color="0.25")
 
 
 def _check_grouping(src, framed, labels, group_framings, group_names):
@@ -505,15 +538,16 @@ def _check_grouping(src, framed, labels, group_framings, group_names):
     return labels, paths, dims
 
 
-def _group_grid(n_rows: int, framing_names: list[str], contexts):
-    """The figure and its axes: one row per group, framings then context columns."""
+def _group_grid(n_rows: int, framing_names: list[str], contexts, extra_top: float = 0.0):
+    """The figure and its axes: one row per group, framings then context columns
+    (``extra_top`` inches more above them for a longer title)."""
     n_cols = len(framing_names) + len(contexts)
     fig = _grid_figure(
         _PANEL_IN * n_cols + 0.6,
-        _PANEL_IN * n_rows + 0.7,
+        _PANEL_IN * n_rows + 0.7 + extra_top,
         n_rows,
         n_cols,
-        margins=(0.85, 0.3, 0.95, 0.5),
+        margins=(0.85, 0.3, 0.95 + extra_top, 0.5),
         gaps=(0.5, 0.6),
     )
     axes = np.empty((n_rows, n_cols), dtype=object)
@@ -521,9 +555,11 @@ def _group_grid(n_rows: int, framing_names: list[str], contexts):
         for c in range(n_cols):
             ctx = contexts[c - len(framing_names)] if c >= len(framing_names) else None
             is_3d = ctx is not None and ctx[0] != "positions" and ctx[1].shape[1] >= 3
-            axes[r, c] = fig.add_subplot(
-                n_rows, n_cols, r * n_cols + c + 1, projection="3d" if is_3d else None
-            )
+            # A 3-D panel's title clears its drawn box only with automatic placement.
+            with mpl.rc_context({"axes.titley": None} if is_3d else {}):
+                axes[r, c] = fig.add_subplot(
+                    n_rows, n_cols, r * n_cols + c + 1, projection="3d" if is_3d else None
+                )
     return fig, axes
 
 
