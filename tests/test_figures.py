@@ -130,6 +130,37 @@ def test_membership_matrix(tmp_path, demo_data):
     assert img.std() > 0.05
 
 
+@pytest.mark.parametrize("n", [F._MAX_INDEX_LABELS, F._MAX_INDEX_LABELS + 1])
+def test_membership_axis_labels_each_demonstration_only_while_legible(n):
+    from matplotlib.figure import Figure
+
+    ax = Figure().add_subplot()
+    order = np.arange(n)[::-1]
+    F._membership_axes(ax, np.full((3, n), 1 / 3), order)
+    labels = [t.get_text() for t in ax.get_xticklabels()]
+    if n <= F._MAX_INDEX_LABELS:
+        assert labels == [str(i) for i in order]
+    else:
+        assert labels == [] and ax.get_xlabel().startswith(f"{n} demonstrations")
+
+
+@pytest.mark.parametrize("g", [F._MAX_GROUP_LABELS, F._MAX_GROUP_LABELS + 1])
+def test_membership_axis_labels_each_group_only_while_legible(g):
+    from matplotlib.figure import Figure
+
+    ax = Figure().add_subplot()
+    m = np.zeros((g, 4))
+    m[1] = 1.0  # one group is every demonstration's likely home
+    F._membership_axes(ax, m, np.arange(4))
+    labels = [t.get_text() for t in ax.get_yticklabels()]
+    if g <= F._MAX_GROUP_LABELS:
+        assert labels == [f"g{i}" for i in range(g)]
+    else:
+        assert (
+            labels == [] and ax.get_ylabel() == f"{g} candidate groups (1 with a membership ≥ 0.5)"
+        )
+
+
 def test_affinity_matrix(tmp_path, demo_data):
     rng = np.random.default_rng(2)
     delta = rng.uniform(0.01, 3.0, (3, 6, 6))

@@ -609,12 +609,28 @@ def _positions_panel(ax, objects, starts, members, colour, lims, r: int, bottom:
 
 
 # ------------------------------------------------------------------ figure 8
+#: Above this many demonstrations (columns) or groups (rows) the membership figure,
+#: 0.24 inches per label up to 18 x 12 inches, cannot print every label legibly;
+#: a thousand tick labels also took 6 s to draw.
+_MAX_INDEX_LABELS = 60
+_MAX_GROUP_LABELS = 40
+
+
 def _membership_axes(ax, m: np.ndarray, order: np.ndarray) -> None:
     """Demonstration indices along x, groups along y (grey: no member's likely home)."""
     n_groups, n = m.shape
-    ax.set_xticks(np.arange(n))
-    ax.set_xticklabels([str(i) for i in order], fontsize=6.5, rotation=90 if n > 20 else 0)
-    ax.set_xlabel("demonstration (index; sorted by true task)")
+    if n <= _MAX_INDEX_LABELS:
+        ax.set_xticks(np.arange(n))
+        ax.set_xticklabels([str(i) for i in order], fontsize=6.5, rotation=90 if n > 20 else 0)
+        ax.set_xlabel("demonstration (index; sorted by true task)")
+    else:
+        ax.set_xticks([])
+        ax.set_xlabel(f"{n} demonstrations, sorted by true task")
+    if n_groups > _MAX_GROUP_LABELS:
+        ax.set_yticks([])
+        homes = int(np.sum(m.max(axis=1) >= 0.5))
+        ax.set_ylabel(f"{n_groups} candidate groups ({homes} with a membership ≥ 0.5)")
+        return
     ax.set_yticks(np.arange(n_groups))
     ax.set_yticklabels([f"g{g}" for g in range(n_groups)], fontsize=6.5 if n_groups > 20 else 7.5)
     for g, tick in enumerate(ax.get_yticklabels()):
