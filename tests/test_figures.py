@@ -103,6 +103,21 @@ def test_grouped_demonstrations_size_follows_rows_and_columns(tmp_path, demo_dat
     assert img.shape[0] - other.shape[0] == pytest.approx(F._PANEL_IN * DPI, abs=2)
 
 
+def test_grouped_demonstrations_draws_only_the_largest_groups(tmp_path, demo_data):
+    """max_groups=2 of groups 0-2 (2, 2 and 1 members): groups 0 and 1 and the
+    ungrouped row are drawn, group 2's colour nowhere, and the figure is one row
+    shorter (plus the title's third line)."""
+    d = demo_data
+    full = _image(_grouped(tmp_path, d))
+    capped = _image(_grouped(tmp_path, d, "c.png", max_groups=2))
+    assert full.shape[0] - capped.shape[0] == pytest.approx((F._PANEL_IN - 0.2) * DPI, abs=2)
+    assert _has_colour(capped, F.group_colour(0)) and _has_colour(capped, F.group_colour(1))
+    assert not _has_colour(capped, F.group_colour(2))
+    assert _has_colour(capped, F._NEUTRAL[F.UNGROUPED])
+    with pytest.raises(ValueError, match="max_groups"):
+        _grouped(tmp_path, d, "bad.png", max_groups=0)
+
+
 def test_membership_matrix(tmp_path, demo_data):
     rng = np.random.default_rng(1)
     m = rng.uniform(size=(6, 6))
@@ -113,6 +128,37 @@ def test_membership_matrix(tmp_path, demo_data):
     assert img.shape[0] == pytest.approx((0.24 * 6 + 2.0) * DPI, abs=2)
     assert img.shape[1] == pytest.approx(6.0 * DPI, abs=2)
     assert img.std() > 0.05
+
+
+@pytest.mark.parametrize("n", [F._MAX_INDEX_LABELS, F._MAX_INDEX_LABELS + 1])
+def test_membership_axis_labels_each_demonstration_only_while_legible(n):
+    from matplotlib.figure import Figure
+
+    ax = Figure().add_subplot()
+    order = np.arange(n)[::-1]
+    F._membership_axes(ax, np.full((3, n), 1 / 3), order)
+    labels = [t.get_text() for t in ax.get_xticklabels()]
+    if n <= F._MAX_INDEX_LABELS:
+        assert labels == [str(i) for i in order]
+    else:
+        assert labels == [] and ax.get_xlabel().startswith(f"{n} demonstrations")
+
+
+@pytest.mark.parametrize("g", [F._MAX_GROUP_LABELS, F._MAX_GROUP_LABELS + 1])
+def test_membership_axis_labels_each_group_only_while_legible(g):
+    from matplotlib.figure import Figure
+
+    ax = Figure().add_subplot()
+    m = np.zeros((g, 4))
+    m[1] = 1.0  # one group is every demonstration's likely home
+    F._membership_axes(ax, m, np.arange(4))
+    labels = [t.get_text() for t in ax.get_yticklabels()]
+    if g <= F._MAX_GROUP_LABELS:
+        assert labels == [f"g{i}" for i in range(g)]
+    else:
+        assert (
+            labels == [] and ax.get_ylabel() == f"{g} candidate groups (1 with a membership ≥ 0.5)"
+        )
 
 
 def test_affinity_matrix(tmp_path, demo_data):
