@@ -36,7 +36,8 @@ def _check_delta(delta: np.ndarray) -> np.ndarray:
         raise bad_argument("Delta", "need at least one framing and two demonstrations")
     if not np.all(np.isfinite(d)) or np.any(d < 0):
         raise bad_argument("Delta", "distances must be finite and non-negative")
-    if not np.allclose(d, np.swapaxes(d, 1, 2)):
+    # One framing at a time: a check of the whole tensor held three more copies of it.
+    if not all(np.allclose(d_f, d_f.T) for d_f in d):
         raise bad_argument("Delta", "must be symmetric in its last two axes")
     return d
 
@@ -50,7 +51,10 @@ def _canonical_order(delta: np.ndarray) -> np.ndarray:
     whatever order they came in. Demonstrations with identical keys are
     interchangeable for both algorithms.
     """
-    keys = np.sort(delta, axis=2).transpose(1, 0, 2).reshape(delta.shape[1], -1)
+    n_f, n, _ = delta.shape
+    keys = np.empty((n, n_f * n))
+    for f in range(n_f):  # framing by framing, into one array: no second copy of it
+        keys[:, f * n : (f + 1) * n] = np.sort(delta[f], axis=1)
     # np.lexsort sorts by the last key first: feed the columns in reverse.
     return np.lexsort(keys.T[::-1])
 
@@ -322,7 +326,9 @@ def _logsumexp1(a: np.ndarray) -> np.ndarray:
     return mx + np.log(np.exp(a - mx).sum(axis=1, keepdims=True))
 
 
-def _background_weights(delta: np.ndarray, theta: float) -> np.ndarray:
+def _background_weights(
+    delta: np.ndarray, theta: float, order: np.ndarray | None = None
+) -> np.ndarray:
     """Log-ratio similarity ``w_f(i, j) = log(theta * min(beta_f(i), beta_f(j)) / Delta_f(i, j))``.
 
     ``beta_f(i)`` is the median distance of demonstration ``i`` to all others in
@@ -332,14 +338,20 @@ def _background_weights(delta: np.ndarray, theta: float) -> np.ndarray:
     the background of *both* demonstrations; the smaller background is used so
     that a featureless demonstration that is a little like everything (a short
     straight reach) cannot join a group whose members are otherwise distinctive.
+
+    ``order`` (optional) permutes the demonstrations first. Computed one framing
+    at a time: the tensor of all framings at once held five copies of it at the
+    peak (N = 1000, 5 framings: 201 MB for a 40 MB result).
     """
     n_f, n, _ = delta.shape
     off = ~np.eye(n, dtype=bool)
-    beta = np.median(delta[:, off].reshape(n_f, n, n - 1), axis=2)
-    beta = np.maximum(beta, 1e-12)
-    scale = np.minimum(beta[:, :, None], beta[:, None, :])
-    w = np.log(theta * scale / np.maximum(delta, 1e-3 * scale))
-    w[:, ~off] = 0.0
+    w = np.empty((n_f, n, n))
+    for f in range(n_f):
+        d = delta[f] if order is None else delta[f][np.ix_(order, order)]
+        beta = np.maximum(np.median(d[off].reshape(n, n - 1), axis=1), 1e-12)
+        scale = np.minimum(beta[:, None], beta[None, :])
+        w[f] = np.log(theta * scale / np.maximum(d, 1e-3 * scale))
+        w[f][~off] = 0.0
     return w
 
 
@@ -518,7 +530,7 @@ class DefaultGrouping:
         complexity = self._complexity(n_f)
         tracks = _check_tracks(tracks, n_f, n)
         order = _canonical_order(delta)
-        w = _background_weights(delta[:, order][:, :, order], self.theta)
+        w = _background_weights(delta, self.theta, order)
         apart = None
         if moved is not None:
             m = np.asarray(moved, bool)[order]
@@ -533,10 +545,10 @@ class DefaultGrouping:
         self.labels_ = _relabel(groups, n)
         self.n_groups_ = len(groups)
         groups = sorted(groups, key=lambda g: int(np.min(g)))
-        w_input = np.empty_like(w)
         inv = np.argsort(order)
-        w_input[:] = w[:, inv][:, :, inv]
-        self.weights_ = w_input
+        self.weights_ = np.empty_like(w)
+        for f in range(n_f):
+            self.weights_[f] = w[f][np.ix_(inv, inv)]
         self._choose_framings(groups, complexity, tracks)
         return self
 
@@ -814,7 +826,9 @@ class _AgglomerationState:
         self.size = np.ones(n)
         self.alive = np.ones(n, dtype=bool)
         self.best_self = self.within.max(axis=0)
-        total = self.within[:, :, None] + self.within[:, None, :] + self.cross
+        # Nothing is inside a singleton, so a pair's total evidence is its cross term:
+        # ``within[a] + within[b] + cross`` without a copy of the tensor.
+        total = self.cross
         self.f_star = total.argmax(axis=0)
         self.gain = total.max(axis=0) - self.best_self[:, None] - self.best_self[None, :]
         self.link = np.take_along_axis(self.cross, self.f_star[None], axis=0)[0] / np.outer(
