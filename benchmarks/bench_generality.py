@@ -110,6 +110,10 @@ def main() -> None:
         if args.workers > 1:
             sweep.connect_ray(None, args.workers)
         outcomes = sweep.run_ray(jobs, args.workers) if args.workers > 1 else sweep.run_serial(jobs)
+        # In seed order, not in the order the workers finished: the bootstrap
+        # intervals depend on the order of the values, and must not on the workers.
+        position = {j.spec_name: i for i, j in enumerate(jobs)}
+        outcomes = sorted(outcomes, key=lambda o: position[o.job.spec_name])
         runs, rows = {}, []
         for o in outcomes:
             if o.report is None:
