@@ -644,35 +644,3 @@ def test_cohesion_spares_parts_smaller_than_its_minimum():
 def test_bad_cohesion_parameters_are_refused(kwargs, field):
     with pytest.raises(ValueError, match=field):
         DefaultGrouping(**kwargs).fit(alike_tasks_delta(4))
-
-
-def two_mode_task_delta(per_mode: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Task 0 in two modes of ``per_mode`` (w about 1.5 inside a mode, 0.65 across:
-    marginal, below log 2, but 0.43 of the inside), beside three unrelated tasks."""
-    labels = np.repeat([0, 0, 1, 2, 3], per_mode)
-    mode = np.repeat(np.arange(5), per_mode)
-    rng = np.random.default_rng(seed)
-    same_mode = mode[:, None] == mode[None, :]
-    same_task = labels[:, None] == labels[None, :]
-    d = np.where(same_mode, 0.5 / np.e**1.5, np.where(same_task, 0.5 / np.e**0.65, 1.0))
-    d = d * rng.uniform(0.95, 1.05, d.shape)
-    delta = ((d + d.T) / 2)[None]
-    np.fill_diagonal(delta[0], 0.0)
-    return delta, labels
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_large_parts_are_judged_by_cohesion_not_by_the_gap_test(seed):
-    """Two modes of 6 of one task: the gap test alone (cohesion off) splits them,
-    since 36 marginal cross pairs against 30 inside ones are significant; with the
-    cohesion rule the parts are large enough to be judged by it, and merge."""
-    delta, labels = two_mode_task_delta(6, seed)
-    split = DefaultGrouping(cohesion=None).fit(delta)
-    assert len(set(split.labels_[:12])) == 2
-    merged = DefaultGrouping().fit(delta)
-    assert adjusted_rand_score(labels, merged.labels_) == 1.0
-
-
-def test_small_parts_still_meet_the_gap_test():
-    delta, _ = two_mode_task_delta(4)
-    assert len(set(DefaultGrouping().fit(delta).labels_[:8])) == 2

@@ -371,8 +371,7 @@ class DefaultGrouping:
     * the merged group has more evidence than the two parts had, each in its own
       best framing (a merge may not win by forcing parts into a framing where
       they no longer cohere), and
-    * the merge does not cross a gap (while a part is smaller than
-      ``cohesion_min_part``): it is refused when the pairs across the two
+    * the merge does not cross a gap: it is refused when the pairs across the two
       parts are only marginally similar (mean ``w`` below ``log(1 / theta)``) and
       significantly less similar than the pairs inside them (one-sided exact
       Mann-Whitney test at level ``alpha``). Two tight groups, or a tight group
@@ -643,13 +642,7 @@ class DefaultGrouping:
     def _separated(self, w_f: np.ndarray, part_a: list[int], part_b: list[int]) -> bool:
         """Whether a merge crosses a real gap: refuse it.
 
-        Only while one part is smaller than ``cohesion_min_part`` (when the cohesion
-        rule is on): two larger parts are judged by the cohesion rule, an effect
-        size, because this test treats pairs as independent and its p-values
-        shrink as parts grow, so it split the halves of one task of 40 (the
-        synthetic data of ``bench_scale.py --quality``: ARI 0.896 -> 1.000 and
-        0.919 -> 0.970 on seeds 1 and 2 at 40 per task). Two conditions, both
-        needed:
+        Two conditions, both needed:
 
         * the pairs across the parts are only marginally similar: their mean
           ``w`` is below ``log(1 / theta)``, i.e. their geometric-mean distance is
@@ -667,8 +660,6 @@ class DefaultGrouping:
           (p = 1/210).
         """
         if self.alpha <= 0:
-            return False
-        if self.cohesion is not None and min(len(part_a), len(part_b)) >= self.cohesion_min_part:
             return False
         across = w_f[np.ix_(part_a, part_b)].ravel()
         if np.mean(across) >= np.log(1.0 / self.theta):
