@@ -247,7 +247,10 @@ def disconnect_ray() -> None:
     ``ray.shutdown()`` resets SIGTERM to the default action below Python (sigaction
     reads SIG_DFL after it while ``signal.getsignal`` still names our handler), so a
     SIGTERM during the sweep's last writes killed it without a line (exit -15,
-    ``tests/test_sweep.py``): the handlers in place before it are put back.
+    ``tests/test_sweep.py``): the handlers in place before it are put back. A
+    signal that arrives while ``ray.shutdown()`` itself runs (about a second) still
+    ends the process with the default action: blocking it there would need every
+    thread and process Ray started to block it too.
     """
     import signal
     import sys

@@ -162,9 +162,14 @@ def test_sigkill_then_resume_gives_each_run_once(spec, serial, tmp_path):
 @pytest.mark.slow
 def test_sigterm_stops_a_ray_sweep_with_one_line(spec, tmp_path):
     """Ray's core worker installs its own SIGTERM handler (it printed "*** SIGTERM
-    received ..." and no line of ours); the sweep puts ours back after joining Ray."""
+    received ..." and no line of ours); the sweep puts ours back after joining Ray.
+
+    Eight runs, so that the signal lands while runs are in flight: with three, the
+    last could finish within the second below and the signal land inside
+    ``ray.shutdown()``, whose C-level reset to the default action no handler of
+    ours can cover (exit -15; ``gavagai.sweep.disconnect_ray``)."""
     out = tmp_path / "sw"
-    proc = _sweep(spec, out, "--workers", "2")
+    proc = _sweep(spec, out, "--workers", "2", "--seeds", "0-7")
     end = time.monotonic() + 600
     while not list(out.rglob("seed_*")) and time.monotonic() < end:
         time.sleep(0.1)  # runs are under way (Ray is up)
