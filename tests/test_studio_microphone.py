@@ -63,23 +63,28 @@ async def record(page) -> dict:
 
 
 async def teach_words(p, server, tmp_path, out: dict) -> None:
-    """Each word in its own browser (the fake device plays one file), three rounds."""
+    """Each word three times, each time in a browser of its own (the fake device
+    plays one file). Three recordings in one browser caught the looping file at
+    the same phase and came out identical, which no speaker does: the learner's
+    speech width, measured among them, then collapsed, and a later recording of
+    the same word in another browser looked like neither word (the test's
+    circle selected the square's group, once in eight runs)."""
     places = arrangements(np.random.default_rng(5))
     for task, word in WORDS.items():
-        browser = await launch(p, spoken_wav(tmp_path, word))
-        page = await open_page(browser, server.url)
-        for obj, start in places:
+        for i, (obj, start) in enumerate(places):
+            browser = await launch(p, spoken_wav(tmp_path, word))
+            page = await open_page(browser, server.url)
             await arrange(page, obj, start)
             out["recordings"].append(await record(page))
             await page.fill("#label", task)
             t, xy = hand_path(task, start, obj)
             msg = await draw_demo(page, t, xy)
             assert msg.startswith("Stored"), msg
-        if task == "square":
-            out["learned"] = await learn(page)
-            out["records"] = await state(page, "lesson.records")
-            await shot(page, "06_microphone_groups")
-        await browser.close()
+            if task == "square" and i == len(places) - 1:
+                out["learned"] = await learn(page)
+                out["records"] = await state(page, "lesson.records")
+                await shot(page, "06_microphone_groups")
+            await browser.close()
 
 
 async def say_and_test(p, server, tmp_path, out: dict) -> None:
