@@ -20,6 +20,7 @@ import os
 import re
 import shutil
 import signal
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -284,9 +285,36 @@ def deferred_interrupts() -> Iterator[None]:
     raise_if_interrupted()
 
 
+def _redeliver(unraisable) -> None:
+    """``sys.unraisablehook``: our :class:`Interrupted`, raised inside a C callback
+    that no :func:`deferred_interrupts` covers (numba compiling through llvmlite's
+    ctypes callbacks), was dropped by Python; send the signal again. Its handler
+    runs at the next Python code outside the callback, and the run stops there
+    (it used to go on and exit 0: ``tests/test_output_safety.py``)."""
+    exc = unraisable.exc_value
+    if not isinstance(exc, Interrupted):
+        _previous_hook[0](unraisable)
+        return
+    import threading
+
+    signal.signal(signal.SIGINT, _raise_interrupted)
+    signal.signal(signal.SIGTERM, _raise_interrupted)
+    # From another thread, a moment later: sent from here (signal.raise_signal), the
+    # handler would run at once, inside this hook, and be dropped again. Should it
+    # land in a callback once more, this hook sends it again.
+    threading.Timer(0.005, os.kill, (os.getpid(), exc.signum)).start()
+
+
+_previous_hook = [sys.unraisablehook]
+
+
 def install_interrupt_handlers() -> None:
-    """SIGINT and SIGTERM raise :class:`Interrupted` in the main thread."""
+    """SIGINT and SIGTERM raise :class:`Interrupted` in the main thread, also when
+    they arrive inside a C callback (:func:`_redeliver`)."""
     _pending.clear()
     _last[0] = 0
     signal.signal(signal.SIGINT, _raise_interrupted)
     signal.signal(signal.SIGTERM, _raise_interrupted)
+    if sys.unraisablehook is not _redeliver:
+        _previous_hook[0] = sys.unraisablehook
+        sys.unraisablehook = _redeliver

@@ -249,3 +249,42 @@ def test_a_signal_during_speech_synthesis_is_not_swallowed(capfd):
             signal.signal(s, h)
     assert "Traceback" not in capfd.readouterr().err
     synthesize("and after it, speech works again")  # the signal was consumed once
+
+
+def test_a_signal_inside_a_ctypes_callback_is_delivered_after_it(capfd):
+    """A C callback with no deferral around it (numba compiles through llvmlite's
+    ctypes callbacks): Python prints and drops an exception raised there, and a
+    Ctrl-C during a first run's compilation let the run finish with exit 0 (seen
+    once in CI). The signal is sent again and stops the program after the call."""
+    import ctypes
+    import ctypes.util
+
+    libc = ctypes.CDLL(ctypes.util.find_library("c"))
+    compare = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
+    calls = []
+
+    def cmp(a, b):
+        calls.append(1)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)  # handled here, inside the callback
+            sum(range(1000))  # a few bytecodes: the handler runs and raises in here
+        return 0
+
+    values = (ctypes.c_int * 64)(*range(64))
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    hook = sys.unraisablehook
+    io.install_interrupt_handlers()
+    try:
+        with pytest.raises(io.Interrupted) as caught:
+            libc.qsort(values, len(values), ctypes.sizeof(ctypes.c_int), compare(cmp))
+            end = time.monotonic() + 10
+            while time.monotonic() < end:  # Python code after the C call: delivered here
+                pass
+            raise AssertionError("the signal was swallowed")
+        assert caught.value.signum == signal.SIGINT
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
+        sys.unraisablehook = hook
+    assert len(calls) > 1  # the sort went on: the first raise was dropped by ctypes
+    assert "Exception ignored" not in capfd.readouterr().err
