@@ -103,7 +103,7 @@ def build(parts: dict[str, bool]):
             ),
             grouping=DefaultGrouping(
                 track_separation=parts.get("track_separation"),
-                cohesion=0.4 if parts["cohesion"] else None,
+                **({} if parts["cohesion"] else {"cohesion": None}),  # on: its default
             )
             if parts["grouping"]
             else PaperGrouping(),

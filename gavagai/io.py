@@ -297,8 +297,7 @@ def _redeliver(unraisable) -> None:
         return
     import threading
 
-    signal.signal(signal.SIGINT, _raise_interrupted)
-    signal.signal(signal.SIGTERM, _raise_interrupted)
+    _handle_signals()
     # From another thread, a moment later: sent from here (signal.raise_signal), the
     # handler would run at once, inside this hook, and be dropped again. Should it
     # land in a callback once more, this hook sends it again.
@@ -308,13 +307,17 @@ def _redeliver(unraisable) -> None:
 _previous_hook = [sys.unraisablehook]
 
 
+def _handle_signals() -> None:
+    signal.signal(signal.SIGINT, _raise_interrupted)
+    signal.signal(signal.SIGTERM, _raise_interrupted)
+
+
 def install_interrupt_handlers() -> None:
     """SIGINT and SIGTERM raise :class:`Interrupted` in the main thread, also when
     they arrive inside a C callback (:func:`_redeliver`)."""
     _pending.clear()
     _last[0] = 0
-    signal.signal(signal.SIGINT, _raise_interrupted)
-    signal.signal(signal.SIGTERM, _raise_interrupted)
+    _handle_signals()
     if sys.unraisablehook is not _redeliver:
         _previous_hook[0] = sys.unraisablehook
         sys.unraisablehook = _redeliver

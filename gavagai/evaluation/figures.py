@@ -446,9 +446,8 @@ def _group_rows(src, labels: np.ndarray, n_groups: int) -> tuple[list[int], list
 
 def _largest_rows(src, rows: list[int], labels: np.ndarray, max_groups) -> tuple[list, list]:
     """At most ``max_groups`` group rows, the largest, in their order; -1 stays last."""
-    if isinstance(max_groups, bool) or not isinstance(max_groups, int | np.integer):
-        raise _bad(src, "max_groups", f"must be an integer >= 1, got {max_groups!r}")
-    if max_groups < 1:
+    whole = isinstance(max_groups, int | np.integer) and not isinstance(max_groups, bool)
+    if not whole or max_groups < 1:
         raise _bad(src, "max_groups", f"must be an integer >= 1, got {max_groups!r}")
     groups = [g for g in rows if g >= 0]
     if len(groups) <= max_groups:

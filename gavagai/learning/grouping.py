@@ -620,7 +620,7 @@ class DefaultGrouping:
             ok = ~refused & ~never & alive[:, None] & alive[None, :]
             ok &= (st.gain > 0) & (st.link > 0)
             if self.cohesion is not None:
-                ok &= ~st.incohesive(self.cohesion, self.cohesion_min_part)
+                st.forbid_incohesive(ok, self.cohesion, self.cohesion_min_part)
             if not ok.any():
                 break
             a, b = divmod(int(np.argmax(np.where(ok, st.link, -np.inf))), n)
@@ -835,18 +835,16 @@ class _AgglomerationState:
             self.size, self.size
         )
 
-    def incohesive(self, ratio: float, min_part: int) -> np.ndarray:
-        """Pairs of clusters of ``min_part`` or more whose mean cross similarity (in the
-        merged framing) is below ``ratio`` times the less cohesive one's own mean
-        pair similarity (in its own best framing)."""
-        out = np.zeros(self.link.shape, dtype=bool)
+    def forbid_incohesive(self, ok: np.ndarray, ratio: float, min_part: int) -> None:
+        """Clear ``ok`` for pairs of clusters of ``min_part`` or more whose mean cross
+        similarity (in the merged framing) is below ``ratio`` times the less cohesive
+        one's own mean pair similarity (in its own best framing)."""
         big = np.flatnonzero(self.alive & (self.size >= min_part))  # few: only those are tested
         if len(big) > 1:
             n = self.size[big]
             own = self.best_self[big] / (n * (n - 1) / 2)
             link = self.link[np.ix_(big, big)]
-            out[np.ix_(big, big)] = link < ratio * np.minimum(own[:, None], own[None, :])
-        return out
+            ok[np.ix_(big, big)] &= link >= ratio * np.minimum(own[:, None], own[None, :])
 
     def merge(self, a: int, b: int) -> None:
         """Merge b into a, then recompute a's row and column of the scores."""
