@@ -4,8 +4,9 @@ Draws ``gavagai generate`` specs for the given seeds (reporting seeds 1000-1049 
 default; development seeds are 0-99 and are the only ones to tune on), runs each
 end to end without video (on Ray with ``--workers`` > 1), and prints JSON lines:
 one per run, then per learner the mean and 95 % bootstrap interval of ARI, tasks
-recovered, framings right, selection and reproduction success, overall and broken
-down by response kind, trigger channel and true framing. ``--markdown FILE``
+recovered, framings right, selection and reproduction success (tasks that ask for
+the same policy scored as one, docs/metrics.md; ``ari_as_written`` without that),
+overall and broken down by response kind, trigger channel and true framing. ``--markdown FILE``
 writes the same as tables (for docs/results.md).
 
 Run: ``python benchmarks/bench_generality.py [--seeds 1000-1049] [--workers 2]``.
@@ -27,6 +28,15 @@ from gavagai.teacher.spec import load_spec
 
 #: Per-task metrics (a task is recovered / right / selected / reproduced).
 TASK_METRICS = ("recovered", "framing_right", "selection", "reproduction")
+
+#: Per run: the sweep's metrics, then the ARI against the tasks as written (tasks
+#: that share a policy are one in ``ari``: docs/metrics.md).
+RUN_METRICS = METRICS | {"ari_as_written": lambda s: s["grouping"]["ari_as_written"]}
+
+
+def _shared(report: dict) -> list:
+    """The run's tasks scored as one because they share a policy (same for every learner)."""
+    return next(iter(report["learners"].values()))["grouping"]["shared_policies"]
 
 
 def channel(spec, task) -> str:
@@ -72,7 +82,10 @@ def _breakdown(rows: list[dict]) -> dict:
 
 
 def _markdown(overall: dict, breakdown: dict) -> str:
-    lines = ["| learner | " + " | ".join(METRICS) + " |", "|---|" + "---|" * len(METRICS)]
+    lines = [
+        "| learner | " + " | ".join(RUN_METRICS) + " |",
+        "|---|" + "---|" * len(RUN_METRICS),
+    ]
     for learner, cells in overall.items():
         vals = " | ".join(f"{c['mean']:.3f} [{c['lo']:.3f}, {c['hi']:.3f}]" for c in cells.values())
         lines.append(f"| {learner} | {vals} |")
@@ -126,9 +139,10 @@ def main() -> None:
                     {
                         "spec": o.job.spec_name,
                         **{
-                            n: {m: get(sec) for m, get in METRICS.items()}
+                            n: {m: get(sec) for m, get in RUN_METRICS.items()}
                             for n, sec in o.report["learners"].items()
                         },
+                        "shared_policies": _shared(o.report),
                     }
                 ),
                 flush=True,
@@ -138,12 +152,13 @@ def main() -> None:
     overall = {
         n: {
             m: interval([get(r["learners"][n]) for r in runs.values()])
-            for m, get in METRICS.items()
+            for m, get in RUN_METRICS.items()
         }
         for n in learners
     }
+    n_shared = sum(bool(_shared(r)) for r in runs.values())
     breakdown = _breakdown(rows)
-    print(json.dumps({"overall": overall, "n_runs": len(runs)}))
+    print(json.dumps({"overall": overall, "n_runs": len(runs), "n_runs_shared": n_shared}))
     print(json.dumps({"breakdown": breakdown}))
     if args.markdown:
         args.markdown.write_text(_markdown(overall, breakdown))

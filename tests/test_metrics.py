@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import tomllib
 import warnings
 from pathlib import Path
 
@@ -18,11 +19,22 @@ from gavagai.evaluation import shapes
 from gavagai.evaluation.metrics import (
     framing_accuracy,
     grouping_scores,
+    policy_classes,
     reproduction_success,
     success_table,
 )
 from gavagai.teacher.responses import nominal_shape, response_path
-from gavagai.teacher.spec import Circle, Lasa, Point, Push, Reach, Square, Triangle, load_spec
+from gavagai.teacher.spec import (
+    Circle,
+    Lasa,
+    Point,
+    Push,
+    Reach,
+    Square,
+    Triangle,
+    load_spec,
+    parse_spec,
+)
 
 EXP1 = load_spec(Path(__file__).resolve().parents[1] / "experiments" / "exp1.toml")
 RATE = 20.0
@@ -160,6 +172,95 @@ def test_grouping_invariant_to_group_ids(case, perm):
     for task, g in a["group_of_task"].items():
         h = b["group_of_task"][task]
         assert (g is None and h is None) or perm[g] + 10 == h
+
+
+SHARED_SPEC = """
+name = "shared"
+framings = ["robot", "object", "start"]
+demos_per_task = 4
+[defaults]
+object = { x = [-1.0, 1.0], y = [1.0, 2.0] }
+start = { x = [-0.25, 0.25], y = [-1.5, -1.25] }
+[[tasks]]
+name = "home-word"
+speech = "home"
+response = { kind = "reach", target = "origin", speed = 0.5 }
+framing = "robot"
+[[tasks]]
+name = "wide"
+speech = "wide"
+response = { kind = "circle", radius = 0.77, center = "start", speed = 0.8 }
+framing = "start"
+[[tasks]]
+name = "home-wave"
+gesture = "Sshape"
+response = { kind = "reach", target = "origin", speed = 0.9 }
+framing = "robot"
+[[tasks]]
+name = "narrow"
+speech = "narrow"
+response = { kind = "circle", radius = 0.62, center = "start", speed = 0.8 }
+framing = "start"
+[[tasks]]
+name = "home-start"
+speech = "back"
+response = { kind = "reach", target = "origin", speed = 0.7 }
+framing = "start"
+"""
+
+
+def test_policy_classes_join_only_equal_responses_in_equal_framings():
+    tasks = parse_spec(tomllib.loads(SHARED_SPEC), "SHARED_SPEC").tasks
+    classes = policy_classes(tasks)
+    # Speed aside, the two robot-framed reaches to the origin ask for one policy.
+    assert classes["home-word"] == classes["home-wave"] == "home-word = home-wave"
+    # Not a resemblance: other radius, or the same response in another framing.
+    for own in ("wide", "narrow", "home-start"):
+        assert classes[own] == own
+    assert policy_classes(list(reversed(tasks)))["home-word"] == "home-wave = home-word"
+
+
+def test_tasks_sharing_a_policy_are_scored_as_one():
+    true = ["a"] * 4 + ["b"] * 4 + ["c"] * 4
+    classes = {"a": "a = b", "b": "a = b", "c": "c"}
+    one = np.array([0] * 8 + [1] * 4)  # a and b in one group
+    r = grouping_scores(true, one, classes)
+    assert r["ari"] == pytest.approx(1.0)
+    assert r["ari_as_written"] == pytest.approx(adjusted_rand_score(true, one))
+    assert r["tasks_recovered"] == 3 and r["n_tasks"] == 3
+    assert r["per_task"] == {"a": True, "b": True, "c": True}
+    assert r["group_of_task"] == {"a": 0, "b": 0, "c": 1}
+    assert r["shared_policies"] == [["a", "b"]]
+    # Two groups for one class split it: neither task is recovered.
+    split = np.array([0] * 4 + [2] * 4 + [1] * 4)
+    r = grouping_scores(true, split, classes)
+    assert r["per_task"] == {"a": False, "b": False, "c": True}
+    assert r["ari"] < 1.0 and r["ari_as_written"] == pytest.approx(1.0)
+    # Without classes (or with every task its own), the tasks as written.
+    plain = grouping_scores(true, one)
+    assert plain == grouping_scores(true, one, {t: t for t in "abc"})
+    assert plain["tasks_recovered"] == 1 and plain["shared_policies"] == []
+    with pytest.raises(ValueError, match="classes"):
+        grouping_scores(true, one, {"a": "a", "b": "b"})
+
+
+def test_a_run_selects_a_shared_policy_group_rightly_for_either_task():
+    from types import SimpleNamespace as NS
+
+    from gavagai.experiment import evaluate_learner
+
+    spec = parse_spec(tomllib.loads(SHARED_SPEC), "SHARED_SPEC")
+    names = [t.name for t in spec.tasks]  # home-word, wide, home-wave, narrow, home-start
+    demos = [NS(task=t) for t in names for _ in range(4)]
+    tests = [NS(task=t) for t in names]
+    labels = np.array([0] * 4 + [1] * 4 + [0] * 4 + [2] * 4 + [3] * 4)
+    learner = NS(labels_=labels, group_framings_=["robot", "start", "start", "start"])
+    # Group 0 for both reaches to the origin; the home-start test picks it too (wrong).
+    ev = evaluate_learner(spec, demos, tests, NS(learner=learner, selected=[0, 1, 0, 2, 0]))
+    assert ev.grouping["tasks_recovered"] == 5 and ev.grouping["ari"] == pytest.approx(1.0)
+    assert ev.group_tasks["0"] == "home-word = home-wave"
+    assert ev.selection_per_task == {n: float(n != "home-start") for n in names}
+    assert ev.framing_accuracy == pytest.approx(1.0)
 
 
 def test_framing_accuracy_exact_names_only():

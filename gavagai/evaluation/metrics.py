@@ -26,6 +26,7 @@ as they are.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter, defaultdict
 from collections.abc import Mapping, Sequence
@@ -45,6 +46,7 @@ __all__ = [
     "REACH",
     "framing_accuracy",
     "grouping_scores",
+    "policy_classes",
     "reproduction_success",
     "success_table",
 ]
@@ -86,7 +88,46 @@ def _singletons(pred: np.ndarray) -> np.ndarray:
     return out
 
 
-def grouping_scores(labels_true: Sequence[str], labels_pred: np.ndarray) -> dict:
+def policy_classes(tasks: Sequence) -> dict[str, str]:
+    """Task name -> its policy class: the tasks that ask for the same policy share one.
+
+    Two tasks share a class when their responses are equal once their nominal
+    speeds are set aside and their true framings have the same name. Then the hand
+    is asked to move in the same direction from every framed state, only faster or
+    slower: policy similarity (directions, appendix VI-A) cannot tell them apart, a
+    learner that groups by policy is right to give them one group triggered by both
+    contexts, and each reproduction is still judged against its own task. Only this
+    equality counts, never a resemblance (two reaches to the origin with different
+    triggers do; a circle of radius 0.62 and one of 0.77 do not).
+
+    Parameters
+    ----------
+    tasks : sequence of :class:`gavagai.teacher.spec.Task`
+
+    Returns
+    -------
+    dict
+        Each task's class name: its own name when no other task shares its policy,
+        else the class's task names joined by ``" = "`` in spec order.
+    """
+    key_of = {t.name: (_path_key(t.response), t.framing) for t in tasks}
+    members: dict[tuple[str, str], list[str]] = defaultdict(list)
+    for name, key in key_of.items():
+        members[key].append(name)
+    return {name: " = ".join(members[key]) for name, key in key_of.items()}
+
+
+def _path_key(response: Response) -> str:
+    """The response's kind and every field but its speed (``repr`` is exact for floats)."""
+    fields = [(f.name, getattr(response, f.name)) for f in dataclasses.fields(response)]
+    return repr((response.kind, [(k, v) for k, v in fields if k != "speed"]))
+
+
+def grouping_scores(
+    labels_true: Sequence[str],
+    labels_pred: np.ndarray,
+    classes: Mapping[str, str] | None = None,
+) -> dict:
     """Score the learner's grouping of demonstrations against the true tasks.
 
     Parameters
@@ -96,6 +137,10 @@ def grouping_scores(labels_true: Sequence[str], labels_pred: np.ndarray) -> dict
     labels_pred : array of int, shape (n,)
         The learner's group of each demonstration; ``-1`` means left out of every
         group (the paper's outliers below the membership cut-off).
+    classes : mapping task -> policy class, optional
+        From :func:`policy_classes`. Tasks of one class are scored as one: one
+        group holding all of them recovers each of them, and ``ari`` is computed
+        against the classes. ``ari_as_written`` keeps the ARI against the tasks.
 
     Returns
     -------
@@ -108,9 +153,32 @@ def grouping_scores(labels_true: Sequence[str], labels_pred: np.ndarray) -> dict
         are exactly the members of one group (no more, no fewer); ``n_tasks``;
         ``per_task``: task -> recovered; ``group_of_task``: task -> the group
         holding most of its demonstrations (ungrouped ones count as singletons),
-        ``None`` when no group holds more than any other (a tie, or all ungrouped).
+        ``None`` when no group holds more than any other (a tie, or all ungrouped);
+        ``ari_as_written``: the ARI against the tasks themselves; ``shared_policies``:
+        the classes of more than one task, as lists of task names.
     """
     labels_true = [str(x) for x in labels_true]
+    if classes is None:
+        return _task_scores(labels_true, labels_pred)
+    missing = sorted(set(labels_true) - set(classes))
+    if missing:
+        raise bad_argument("classes", f"no policy class for task {missing[0]!r}")
+    by_class = _task_scores([classes[t] for t in labels_true], labels_pred)
+    tasks = list(dict.fromkeys(labels_true))
+    per_task = {t: by_class["per_task"][classes[t]] for t in tasks}
+    shared = [c.split(" = ") for c in dict.fromkeys(classes[t] for t in tasks) if " = " in c]
+    return by_class | {
+        "ari_as_written": _task_scores(labels_true, labels_pred)["ari"],
+        "shared_policies": shared,
+        "tasks_recovered": int(sum(per_task.values())),
+        "n_tasks": len(tasks),
+        "per_task": per_task,
+        "group_of_task": {t: by_class["group_of_task"][classes[t]] for t in tasks},
+    }
+
+
+def _task_scores(labels_true: list[str], labels_pred) -> dict:
+    """:func:`grouping_scores` with every task its own class."""
     pred = _as_labels(labels_pred, len(labels_true))
     full = _singletons(pred)
     ari = float(adjusted_rand_score(labels_true, full)) if len(labels_true) else 1.0
@@ -134,6 +202,8 @@ def grouping_scores(labels_true: Sequence[str], labels_pred: np.ndarray) -> dict
         "n_tasks": len(tasks),
         "per_task": per_task,
         "group_of_task": group_of_task,
+        "ari_as_written": ari,
+        "shared_policies": [],
     }
 
 

@@ -279,6 +279,22 @@ def _side_by_side(L: dict) -> list[str]:
         "",
         *markdown_table(header, rows, "l" + "r" * len(L)),
         "",
+        *_shared_policies_markdown(L),
+    ]
+
+
+def _shared_policies_markdown(L: dict) -> list[str]:
+    """Which tasks were scored as one because they ask for the same policy."""
+    shared = next(iter(L.values()), {}).get("grouping", {}).get("shared_policies", [])
+    if not shared:
+        return []
+    classes = "; ".join(" and ".join(c) for c in shared)
+    written = ", ".join(f"{n} {sec['grouping']['ari_as_written']:.3f}" for n, sec in L.items())
+    return [
+        f"Scored as one task each (the same response up to its speed, in the same "
+        f"framing: no policy tells them apart; docs/metrics.md): {classes}. "
+        f"ARI against the tasks as written: {written}.",
+        "",
     ]
 
 
