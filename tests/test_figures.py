@@ -118,6 +118,29 @@ def test_grouped_demonstrations_draws_only_the_largest_groups(tmp_path, demo_dat
         _grouped(tmp_path, d, "bad.png", max_groups=0)
 
 
+def _drawn_figure(monkeypatch, draw):
+    """The Figure a figure function saves (its axes, to read the ticks)."""
+    seen = []
+    save = F._save
+    monkeypatch.setattr(F, "_save", lambda fig, path, dpi: seen.append(fig) or save(fig, path, dpi))
+    draw()
+    return seen[0]
+
+
+def test_grouped_demonstrations_scale_only_on_the_bottom_row(tmp_path, demo_data, monkeypatch):
+    """Every row of a column shares its window, so only the bottom row has ticks; the
+    3-D context panels have none (their labels were unreadable; ticks cost time)."""
+    fig = _drawn_figure(monkeypatch, lambda: _grouped(tmp_path, demo_data))
+    grid = np.array(fig.axes).reshape(4, 4)  # 4 rows; robot, robot+object, speech, positions
+    for row in grid[:-1]:
+        for ax in row:
+            assert len(ax.get_xticks()) == 0 and len(ax.get_yticks()) == 0
+    for ax in grid[-1, [0, 1, 3]]:
+        assert len(ax.get_xticks()) > 1 and len(ax.get_yticks()) > 1
+        assert ax.get_xlabel() == "x (paper units)"
+    assert all(ax.name == "3d" and len(ax.get_zticks()) == 0 for ax in grid[:, 2])
+
+
 def test_membership_matrix(tmp_path, demo_data):
     rng = np.random.default_rng(1)
     m = rng.uniform(size=(6, 6))
@@ -214,14 +237,23 @@ def test_projections(tmp_path, k):
         assert _has_colour(img, F.label_colours(labels)["a"], tol=0.05)
 
 
-def test_context_channels(tmp_path):
+def test_context_channels(tmp_path, monkeypatch):
     rng = np.random.default_rng(3)
     labels = ["a"] * 4 + ["b"] * 4 + ["test"] * 2
     x = rng.normal(size=(10, 7))
     x[:8, 0] += np.repeat([0.0, 10.0], 4)
     names = ["object.x", "object.y"] + [f"speech.{j}" for j in range(5)]
-    img = _image(F.context_channels(tmp_path / "c.png", x, names, labels, dpi=DPI))
+    fig = _drawn_figure(
+        monkeypatch,
+        lambda: F.context_channels(tmp_path / "c.png", x, names, labels, dpi=DPI),
+    )
+    img = _image(tmp_path / "c.png")
     assert img.shape[0] == pytest.approx((2.1 * 2 + 0.9) * DPI, abs=2)  # 7 dims: 2 rows of 6
+    # The task labels under the bottom panel of each column only (speech.4 sits under
+    # object.x; object.y's column has no panel below it).
+    labelled = [ax.get_title().split()[0] for ax in fig.axes if len(ax.get_xticks())]
+    assert labelled == ["object.y", "speech.0", "speech.1", "speech.2", "speech.3", "speech.4"]
+    assert [t.get_text() for t in fig.axes[-1].get_xticklabels()] == ["a", "b", "test"]
 
 
 # ------------------------------------------------------------------ eta^2 and colours

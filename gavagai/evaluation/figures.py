@@ -295,11 +295,10 @@ def _context_panel(ax, data: np.ndarray, members: np.ndarray, colour, lims, what
         )
         ax.set(xlim=lims[0], ylim=lims[1], zlim=lims[2])
         ax.view_init(elev=22, azim=-58)
-        # Only the arrangement of the clouds matters here; tick labels on a small 3-D
-        # panel are unreadable and crowd out the points.
-        ax.set_xticklabels([])
-        ax.set_yticklabels([])
-        ax.set_zticklabels([])
+        # Only the arrangement of the clouds matters here: tick labels on a small 3-D
+        # panel are unreadable and crowd out the points, and without them the ticks
+        # and their grid only cost time (a third of the groups figure at N = 1000).
+        ax.set(xticks=[], yticks=[], zticks=[])
         ax.set_xlabel(f"{what} 1", fontsize=7, labelpad=-12)
         ax.set_ylabel(f"{what} 2", fontsize=7, labelpad=-12)
         ax.set_zlabel(f"{what} 3", fontsize=7, labelpad=-12)
@@ -409,7 +408,10 @@ def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
                 axes[r], r, r == len(rows) - 1, labels == g, group_colour(g), chosen, label
             )
         head = title or "Demonstrations grouped by the learner"
-        sub = "each group in every framing; ★ = framing chosen for the group; ● = start"
+        sub = (
+            "each group in every framing, one window per column (scale on the bottom row); "
+            "★ = framing chosen for the group; ● = start"
+        )
         if empty:
             sub += f"; empty groups not shown: {', '.join(str(g) for g in empty)}"
         if hidden:
@@ -585,8 +587,16 @@ def _framing_panel(ax, paths, colour, lims, name: str, chosen: bool, bottom: boo
             spine.set_edgecolor(colour)
     else:
         ax.set_title(name, color="0.25")
+    _bottom_row_scale(ax, bottom)
+
+
+def _bottom_row_scale(ax, bottom: bool) -> None:
+    """Ticks and the x label on the bottom row only: every row of a column shares its
+    window, and ticks on each of 100-odd panels were most of the figure's drawing time."""
     if bottom:
         ax.set_xlabel("x (paper units)")
+    else:
+        ax.set(xticks=[], yticks=[])
 
 
 def _positions_panel(ax, objects, starts, members, colour, lims, r: int, bottom: bool) -> None:
@@ -603,8 +613,7 @@ def _positions_panel(ax, objects, starts, members, colour, lims, r: int, bottom:
     ax.set_aspect("equal", adjustable="box")
     what = "object ● / hand start ▲" if starts is not None else "object position"
     ax.set_title(what + ("\n(robot frame)" if r == 0 else ""), color="0.25")
-    if bottom:
-        ax.set_xlabel("x (paper units)")
+    _bottom_row_scale(ax, bottom)
 
 
 # ------------------------------------------------------------------ figure 8
@@ -1120,18 +1129,23 @@ def _strips(ax, pos, values, labels, cats, colours) -> None:
         )
 
 
-def _channel_axes(ax, name: str, eta: float, cats: list[str], colours, rotated: bool) -> None:
-    """A strip panel's title (its eta^2, bold from 0.5) and its labels' coloured ticks."""
+def _channel_axes(ax, name: str, eta: float, cats: list[str], colours, rotated, bottom) -> None:
+    """A strip panel's title (its eta^2, bold from 0.5) and, on a column's bottom
+    panel, its labels' coloured ticks (every panel has the same labels, in the same
+    places: a tick label per label on every panel was a third of the drawing time)."""
     eta_s = "–" if not np.isfinite(eta) else f"{eta:.2f}"
     ax.set_title(
         f"{name}   η² = {eta_s}",
         fontweight="bold" if np.isfinite(eta) and eta >= 0.5 else "normal",
     )
+    ax.set_xlim(-0.6, len(cats) - 0.4)
+    if not bottom:
+        ax.set_xticks([])
+        return
     ax.set_xticks(np.arange(len(cats)))
     ax.set_xticklabels(cats, rotation=45 if rotated else 0, fontsize=7)
     for tick, lab in zip(ax.get_xticklabels(), cats, strict=True):
         tick.set_color(colours[lab])
-    ax.set_xlim(-0.6, len(cats) - 0.4)
 
 
 @deferrable
@@ -1187,13 +1201,14 @@ def context_channels(
             n_rows,
             n_cols,
             margins=(0.55, 0.12, 0.8, ticks_in + 0.05),
-            gaps=(0.55, ticks_in + 0.3),
+            gaps=(0.55, 0.45),
         )
         for j in range(n_dims):
             ax = fig.add_subplot(n_rows, n_cols, j + 1)
             _strips(ax, pos, x[:, j], labels, cats, colours)
             eta = _eta_squared(x[tasks, j], labels[tasks])
-            _channel_axes(ax, names[j], eta, cats, colours, rotated)
+            bottom = j + n_cols >= n_dims  # nothing below it in its column
+            _channel_axes(ax, names[j], eta, cats, colours, rotated, bottom)
         head = title or "Context dimensions by task"
         _suptitle(
             fig,
