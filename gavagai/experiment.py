@@ -128,7 +128,7 @@ class LearnerEvaluation:
     """One learner's grouping, framings and selections scored against the true tasks.
 
     ``group_tasks`` maps a group (as a string, the JSON key) to its majority task
-    (None: a tie; tasks that share a policy are one, named ``"a = b"``);
+    (None: a tie; tasks that share a policy and a group are one, named ``"a = b"``);
     ``group_framings`` is the framing chosen for each group.
     """
 
@@ -147,17 +147,22 @@ def evaluate_learner(
     """Grouping, framing and selection scores of one learner against the truth."""
     from gavagai.evaluation import metrics
 
-    # Tasks that ask for the same policy are scored as one (metrics.policy_classes):
-    # one group for both is right, and selecting it for either test is too.
+    # Tasks that ask for the same policy (metrics.policy_classes) may share a group
+    # or not; selecting a group of the test's policy class is right either way.
     classes = metrics.policy_classes(spec.tasks)
     truth = [ep.task for ep in demos]
     L = result.learner
     grouping = metrics.grouping_scores(truth, L.labels_, classes)
     true_framings = {t.name: t.framing for t in spec.tasks}
     framing = metrics.framing_accuracy(grouping["group_of_task"], L.group_framings_, true_framings)
-    majority = metrics.majority_tasks(L.labels_, [classes[t] for t in truth])
+    scored_as = grouping["scored_as"]
+    majority = metrics.majority_tasks(L.labels_, [scored_as[t] for t in truth])
+    class_of = {label: classes[t] for t, label in scored_as.items()}
     chosen = [majority.get(int(g)) for g in result.selected]
-    correct = [c == classes[ep.task] for c, ep in zip(chosen, tests, strict=True)]
+    correct = [
+        c is not None and class_of[c] == classes[ep.task]
+        for c, ep in zip(chosen, tests, strict=True)
+    ]
     per_task = {
         t.name: _mean([c for c, ep in zip(correct, tests, strict=True) if ep.task == t.name])
         for t in spec.tasks

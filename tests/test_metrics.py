@@ -220,10 +220,10 @@ def test_policy_classes_join_only_equal_responses_in_equal_framings():
     assert policy_classes(list(reversed(tasks)))["home-word"] == "home-wave = home-word"
 
 
-def test_tasks_sharing_a_policy_are_scored_as_one():
+def test_tasks_sharing_a_policy_may_share_a_group_or_not():
     true = ["a"] * 4 + ["b"] * 4 + ["c"] * 4
     classes = {"a": "a = b", "b": "a = b", "c": "c"}
-    one = np.array([0] * 8 + [1] * 4)  # a and b in one group
+    one = np.array([0] * 8 + [1] * 4)  # a and b in one group: scored as one task
     r = grouping_scores(true, one, classes)
     assert r["ari"] == pytest.approx(1.0)
     assert r["ari_as_written"] == pytest.approx(adjusted_rand_score(true, one))
@@ -231,11 +231,18 @@ def test_tasks_sharing_a_policy_are_scored_as_one():
     assert r["per_task"] == {"a": True, "b": True, "c": True}
     assert r["group_of_task"] == {"a": 0, "b": 0, "c": 1}
     assert r["shared_policies"] == [["a", "b"]]
-    # Two groups for one class split it: neither task is recovered.
-    split = np.array([0] * 4 + [2] * 4 + [1] * 4)
-    r = grouping_scores(true, split, classes)
+    assert r["scored_as"] == {"a": "a = b", "b": "a = b", "c": "c"}
+    # One group each: right as written.
+    apart = np.array([0] * 4 + [2] * 4 + [1] * 4)
+    r = grouping_scores(true, apart, classes)
+    assert r["per_task"] == {"a": True, "b": True, "c": True}
+    assert r["ari"] == pytest.approx(1.0) and r["scored_as"]["a"] == "a"
+    # Half of a with b: the majority groups differ, so scored as written (wrong).
+    mixed = np.array([0, 0, 2, 2] + [2] * 4 + [1] * 4)
+    r = grouping_scores(true, mixed, classes)
     assert r["per_task"] == {"a": False, "b": False, "c": True}
-    assert r["ari"] < 1.0 and r["ari_as_written"] == pytest.approx(1.0)
+    assert r["ari"] == pytest.approx(r["ari_as_written"])
+    assert r["ari"] < 1.0
     # Without classes (or with every task its own), the tasks as written.
     plain = grouping_scores(true, one)
     assert plain == grouping_scores(true, one, {t: t for t in "abc"})
@@ -244,7 +251,7 @@ def test_tasks_sharing_a_policy_are_scored_as_one():
         grouping_scores(true, one, {"a": "a", "b": "b"})
 
 
-def test_a_run_selects_a_shared_policy_group_rightly_for_either_task():
+def test_a_run_selects_a_group_of_the_tests_policy_rightly():
     from types import SimpleNamespace as NS
 
     from gavagai.experiment import evaluate_learner
@@ -253,14 +260,19 @@ def test_a_run_selects_a_shared_policy_group_rightly_for_either_task():
     names = [t.name for t in spec.tasks]  # home-word, wide, home-wave, narrow, home-start
     demos = [NS(task=t) for t in names for _ in range(4)]
     tests = [NS(task=t) for t in names]
-    labels = np.array([0] * 4 + [1] * 4 + [0] * 4 + [2] * 4 + [3] * 4)
-    learner = NS(labels_=labels, group_framings_=["robot", "start", "start", "start"])
-    # Group 0 for both reaches to the origin; the home-start test picks it too (wrong).
-    ev = evaluate_learner(spec, demos, tests, NS(learner=learner, selected=[0, 1, 0, 2, 0]))
-    assert ev.grouping["tasks_recovered"] == 5 and ev.grouping["ari"] == pytest.approx(1.0)
-    assert ev.group_tasks["0"] == "home-word = home-wave"
-    assert ev.selection_per_task == {n: float(n != "home-start") for n in names}
-    assert ev.framing_accuracy == pytest.approx(1.0)
+    framings = ["robot", "start", "start", "start", "robot"]
+    for labels, selected in [
+        # Both reaches to the origin in group 0; the home-start test picks it (wrong).
+        ([0] * 4 + [1] * 4 + [0] * 4 + [2] * 4 + [3] * 4, [0, 1, 0, 2, 0]),
+        # One group each (0 and 4): picking either for either test is right.
+        ([0] * 4 + [1] * 4 + [4] * 4 + [2] * 4 + [3] * 4, [4, 1, 0, 2, 0]),
+    ]:
+        learner = NS(labels_=np.array(labels), group_framings_=framings)
+        ev = evaluate_learner(spec, demos, tests, NS(learner=learner, selected=selected))
+        assert ev.grouping["tasks_recovered"] == 5 and ev.grouping["ari"] == pytest.approx(1.0)
+        assert ev.selection_per_task == {n: float(n != "home-start") for n in names}
+        assert ev.framing_accuracy == pytest.approx(1.0)
+    assert ev.group_tasks["0"] == "home-word" and ev.group_tasks["4"] == "home-wave"
 
 
 def test_framing_accuracy_exact_names_only():

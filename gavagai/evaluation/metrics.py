@@ -138,9 +138,11 @@ def grouping_scores(
         The learner's group of each demonstration; ``-1`` means left out of every
         group (the paper's outliers below the membership cut-off).
     classes : mapping task -> policy class, optional
-        From :func:`policy_classes`. Tasks of one class are scored as one: one
-        group holding all of them recovers each of them, and ``ari`` is computed
-        against the classes. ``ari_as_written`` keeps the ARI against the tasks.
+        From :func:`policy_classes`. The tasks of one class may be grouped together
+        or apart, both are right: where the learner gave them one group (their
+        ``group_of_task`` coincide), they are scored as one task (that group
+        recovers each of them, and ``ari`` counts them as one), else as written.
+        ``ari_as_written`` keeps the ARI against the tasks as written.
 
     Returns
     -------
@@ -155,26 +157,44 @@ def grouping_scores(
         holding most of its demonstrations (ungrouped ones count as singletons),
         ``None`` when no group holds more than any other (a tie, or all ungrouped);
         ``ari_as_written``: the ARI against the tasks themselves; ``shared_policies``:
-        the classes of more than one task, as lists of task names.
+        the classes of more than one task, as lists of task names; ``scored_as``:
+        task -> the label it was scored as (itself, or its class where merged).
     """
     labels_true = [str(x) for x in labels_true]
+    written = _task_scores(labels_true, labels_pred)
     if classes is None:
-        return _task_scores(labels_true, labels_pred)
+        return written
     missing = sorted(set(labels_true) - set(classes))
     if missing:
         raise bad_argument("classes", f"no policy class for task {missing[0]!r}")
-    by_class = _task_scores([classes[t] for t in labels_true], labels_pred)
     tasks = list(dict.fromkeys(labels_true))
-    per_task = {t: by_class["per_task"][classes[t]] for t in tasks}
+    scored_as = _scored_as(tasks, classes, written["group_of_task"])
+    scored = _task_scores([scored_as[t] for t in labels_true], labels_pred)
+    per_task = {t: scored["per_task"][scored_as[t]] for t in tasks}
     shared = [c.split(" = ") for c in dict.fromkeys(classes[t] for t in tasks) if " = " in c]
-    return by_class | {
-        "ari_as_written": _task_scores(labels_true, labels_pred)["ari"],
+    return scored | {
+        "ari_as_written": written["ari"],
         "shared_policies": shared,
+        "scored_as": scored_as,
         "tasks_recovered": int(sum(per_task.values())),
         "n_tasks": len(tasks),
         "per_task": per_task,
-        "group_of_task": {t: by_class["group_of_task"][classes[t]] for t in tasks},
+        "group_of_task": {t: scored["group_of_task"][scored_as[t]] for t in tasks},
     }
+
+
+def _scored_as(tasks: list[str], classes: Mapping[str, str], group_of_task: dict) -> dict:
+    """Each task's label for scoring: its policy class where the learner gave the
+    class's tasks one group (their majority groups coincide), else the task itself."""
+    members: dict[str, list[str]] = defaultdict(list)
+    for t in tasks:
+        members[classes[t]].append(t)
+    out = {}
+    for cls, names in members.items():
+        groups = {group_of_task[t] for t in names}
+        merged = len(names) > 1 and len(groups) == 1 and None not in groups
+        out |= {t: cls if merged else t for t in names}
+    return out
 
 
 def _task_scores(labels_true: list[str], labels_pred) -> dict:
@@ -204,6 +224,7 @@ def _task_scores(labels_true: list[str], labels_pred) -> dict:
         "group_of_task": group_of_task,
         "ari_as_written": ari,
         "shared_policies": [],
+        "scored_as": {t: t for t in tasks},
     }
 
 

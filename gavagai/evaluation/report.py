@@ -291,9 +291,10 @@ def _shared_policies_markdown(L: dict) -> list[str]:
     classes = "; ".join(" and ".join(c) for c in shared)
     written = ", ".join(f"{n} {sec['grouping']['ari_as_written']:.3f}" for n, sec in L.items())
     return [
-        f"Scored as one task each (the same response up to its speed, in the same "
-        f"framing: no policy tells them apart; docs/metrics.md): {classes}. "
-        f"ARI against the tasks as written: {written}.",
+        f"Tasks that ask for the same policy (the same response up to its speed, in the "
+        f"same framing): {classes}. No policy tells them apart, so one group for them "
+        f"and one each are both scored right (docs/metrics.md). ARI against the tasks "
+        f"as written: {written}.",
         "",
     ]
 
