@@ -219,6 +219,17 @@ def test_reproductions_title_colours_mark_success(tmp_path, demo_data):
     assert good.shape[0] > good.shape[1]
 
 
+def test_reproductions_scale_only_on_the_bottom_row(tmp_path, demo_data, monkeypatch):
+    fig = _drawn_figure(
+        monkeypatch,
+        lambda: F.reproductions(tmp_path / "r.png", _runs(demo_data)[:4], task_order=["a", "b"]),
+    )
+    grid = np.array(fig.axes[:4]).reshape(2, 2)  # then the colour bar
+    assert all(len(ax.get_xticks()) == len(ax.get_yticks()) == 0 for ax in grid[0])
+    assert all(len(ax.get_xticks()) > 1 and len(ax.get_yticks()) > 1 for ax in grid[1])
+    assert "scale on the bottom row" in fig.get_suptitle()
+
+
 def test_reproductions_row_without_runs(tmp_path, demo_data):
     p = F.reproductions(
         tmp_path / "r.png", _runs(demo_data), task_order=["a", "b", "c", "z"], dpi=DPI

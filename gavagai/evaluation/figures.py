@@ -899,7 +899,8 @@ def reproductions(
     and after (hollow, if it moved) and, faint and dashed, the figure the task asks
     for. The title says which group the learner selected, the framing it drove in
     and whether the reproduction succeeded (green ✓ / red ✗). All panels share one
-    robot-frame window, so positions can be compared across panels.
+    robot-frame window, so positions can be compared across panels; its scale is on
+    the bottom row.
 
     Parameters
     ----------
@@ -950,7 +951,8 @@ def reproductions(
             label="time (start → end)",
         )
         _reproductions_legend(fig, height)
-        _suptitle(fig, title or "Reproductions in the test phase (robot frame)")
+        head = title or "Reproductions in the test phase (robot frame)"
+        _suptitle(fig, f"{head}\none window for every panel (scale on the bottom row)")
         return _save(fig, path, dpi)
 
 
@@ -996,8 +998,7 @@ def _reproduction_row(axes, task: str, tests: list[dict], window, bottom: bool, 
         if col == 0:
             summary = f"{n_ok}/{len(tests)} ✓" if tests else "no test"
             ax.set_ylabel(f"task {task}\n({summary})", fontsize=9.5, fontweight="bold")
-        if bottom:
-            ax.set_xlabel("x (paper units)")
+        _bottom_row_scale(ax, bottom)
         if col >= len(tests):
             _empty_panel(ax, col)
         else:
