@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import tomllib
@@ -218,6 +219,10 @@ def test_policy_classes_join_only_equal_responses_in_equal_framings():
     for own in ("wide", "narrow", "home-start"):
         assert classes[own] == own
     assert policy_classes(list(reversed(tasks)))["home-word"] == "home-wave = home-word"
+    # A class label never takes the name of a task.
+    names = ["a", "w", "b", "n", "a = b"]
+    odd = [dataclasses.replace(t, name=n) for t, n in zip(tasks, names, strict=True)]
+    assert policy_classes(odd)["a"] == "(a = b)" and policy_classes(odd)["a = b"] == "a = b"
 
 
 def test_tasks_sharing_a_policy_may_share_a_group_or_not():

@@ -114,7 +114,13 @@ def policy_classes(tasks: Sequence) -> dict[str, str]:
     members: dict[tuple[str, str], list[str]] = defaultdict(list)
     for name, key in key_of.items():
         members[key].append(name)
-    return {name: " = ".join(members[key]) for name, key in key_of.items()}
+    label = {}
+    for key, names in members.items():
+        joined = " = ".join(names)
+        while len(names) > 1 and joined in key_of:  # a task may be named "a = b"
+            joined = f"({joined})"
+        label[key] = joined
+    return {name: label[key] for name, key in key_of.items()}
 
 
 def _path_key(response: Response) -> str:
@@ -171,7 +177,10 @@ def grouping_scores(
     scored_as = _scored_as(tasks, classes, written["group_of_task"])
     scored = _task_scores([scored_as[t] for t in labels_true], labels_pred)
     per_task = {t: scored["per_task"][scored_as[t]] for t in tasks}
-    shared = [c.split(" = ") for c in dict.fromkeys(classes[t] for t in tasks) if " = " in c]
+    by_class: dict[str, list[str]] = defaultdict(list)
+    for t in tasks:
+        by_class[classes[t]].append(t)
+    shared = [names for names in by_class.values() if len(names) > 1]
     return scored | {
         "ari_as_written": written["ari"],
         "shared_policies": shared,
