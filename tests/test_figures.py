@@ -204,6 +204,22 @@ def test_affinity_matrix(tmp_path, demo_data):
     assert img.std() > 0.05
 
 
+def test_distance_map_larger_than_its_panel_is_drawn_as_block_geometric_means():
+    rng = np.random.default_rng(1)
+    d = rng.uniform(0.1, 5.0, (5, 5))
+    good = ~np.eye(5, dtype=bool)
+    same, extent = F._display_blocks(d, good, max_px=5)  # fits: drawn as it is
+    assert extent is None and np.array_equal(same.mask, ~good)
+    shown, extent = F._display_blocks(d, good, max_px=2)  # k = 3: 2 x 2 blocks
+    assert shown.shape == (2, 2) and extent == (-0.5, 5.5, 5.5, -0.5)
+    top_left = d[:3, :3][good[:3, :3]]
+    assert shown[0, 0] == pytest.approx(np.exp(np.log(top_left).mean()))
+    assert shown[1, 1] == pytest.approx(np.exp(np.log([d[3, 4], d[4, 3]]).mean()))
+    assert shown[0, 1] == pytest.approx(np.exp(np.log(d[:3, 3:]).mean()))
+    none_good, _ = F._display_blocks(d, np.zeros((5, 5), bool), max_px=2)
+    assert none_good.mask.all()
+
+
 def test_reproductions_title_colours_mark_success(tmp_path, demo_data):
     d = demo_data
     tasks = ["a", "b", "c"]

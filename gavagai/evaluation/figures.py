@@ -726,7 +726,9 @@ def affinity_matrix(
     chance elsewhere. All maps share one logarithmic colour scale, so framings can
     be compared; the chance level ``pi^2/3`` is marked on the colour bar and each
     panel's title gives the median distance within and between true tasks.
-    Zero and non-finite entries (the diagonal) are drawn light grey.
+    Zero and non-finite entries (the diagonal) are drawn light grey. Where there are
+    more demonstrations than a panel has pixels, each drawn cell is the geometric
+    mean of a square block of pairs (:func:`_display_blocks`).
 
     Parameters
     ----------
@@ -765,10 +767,12 @@ def affinity_matrix(
             gaps=(labels_in + 0.1, 1.05),
         )
         axes = [fig.add_subplot(n_rows, n_cols, i + 1) for i in range(n_f)]
+        max_px = int(side * dpi)  # at most what a panel can show
         for f, ax in enumerate(axes):
-            im = ax.imshow(
-                np.ma.masked_where(~good[f], d[f]), cmap=cmap, norm=norm, interpolation="nearest"
-            )
+            shown, extent = _display_blocks(d[f], good[f], max_px)
+            im = ax.imshow(shown, cmap=cmap, norm=norm, interpolation="nearest", extent=extent)
+            ax.set_xlim(-0.5, n - 0.5)
+            ax.set_ylim(n - 0.5, -0.5)
             _task_blocks(ax, blocks, colours)
             within = d[f][same & off_diag & np.isfinite(d[f])]
             between = d[f][~same & np.isfinite(d[f])]
@@ -780,6 +784,27 @@ def affinity_matrix(
         _distance_colorbar(fig, im, width, vmin, vmax)
         _suptitle(fig, title or "Policy distance between demonstrations, per framing")
         return _save(fig, path, dpi)
+
+
+def _display_blocks(d: np.ndarray, good: np.ndarray, max_px: int) -> tuple:
+    """The (n, n) map as drawn, and its extent in demonstration units.
+
+    Where ``n`` exceeds the panel's pixels, the geometric mean of the good entries
+    of each k x k block (k the smallest that fits): drawn whole, matplotlib would
+    show one entry in k and still resample all of them (N = 1000: 1.4 s a figure).
+    """
+    n = d.shape[0]
+    k = -(-n // max(max_px, 1))
+    if k == 1:
+        return np.ma.masked_where(~good, d), None
+    m = -(-n // k)
+    logs = np.full((m * k, m * k), np.nan)
+    logs[:n, :n] = np.where(good, np.log(np.where(good, d, 1.0)), np.nan)
+    cells = logs.reshape(m, k, m, k)
+    count = np.isfinite(cells).sum(axis=(1, 3))
+    total = np.where(np.isfinite(cells), cells, 0.0).sum(axis=(1, 3))
+    mean = np.where(count > 0, np.exp(total / np.maximum(count, 1)), np.nan)
+    return np.ma.masked_invalid(mean), (-0.5, m * k - 0.5, m * k - 0.5, -0.5)
 
 
 def _sorted_distances(src, delta, framings, order, labels_true) -> tuple[np.ndarray, np.ndarray]:
