@@ -175,7 +175,8 @@ def grouping_scores(
         raise bad_argument("classes", f"no policy class for task {missing[0]!r}")
     tasks = list(dict.fromkeys(labels_true))
     scored_as = _scored_as(tasks, classes, written["group_of_task"])
-    scored = _task_scores([scored_as[t] for t in labels_true], labels_pred)
+    merged = any(scored_as[t] != t for t in tasks)  # else the tasks as written: no rescoring
+    scored = _task_scores([scored_as[t] for t in labels_true], labels_pred) if merged else written
     per_task = {t: scored["per_task"][scored_as[t]] for t in tasks}
     by_class: dict[str, list[str]] = defaultdict(list)
     for t in tasks:
