@@ -96,7 +96,7 @@ def learn(
     cd, ct = enc.transform(seen_demos), enc.transform(seen_tests)
     t1 = time.perf_counter()
     learner = make_learner(variant, spec.framings, spec.seed, **learner_kwargs)
-    learner.fit(cd, demonstrations(demos))
+    learner.fit(cd, demonstrations(demos), channels=list(enc.columns_.values()))
     t2 = time.perf_counter()
     selected = learner.select(ct) if len(tests) else np.zeros(0, int)  # tests_per_task = 0
     return LearnerResult(

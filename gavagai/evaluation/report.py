@@ -103,12 +103,19 @@ class ReproductionSummary:
 
 @dataclass(frozen=True)
 class GroupSummary:
-    """One found group (``group`` -1: the demonstrations no group kept)."""
+    """One found group (``group`` -1: the demonstrations no group kept).
+
+    ``pieces``: how many of the grouping's groups the learner's regrouping by context
+    joined into this one (1: none joined); ``split``: whether it is a part of a
+    grouping's group that the regrouping split (:mod:`gavagai.learning.context_regroup`).
+    """
 
     group: int
     framing: str | None
     members: list[str]
     true_tasks: list[str]
+    pieces: int = 1
+    split: bool = False
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
@@ -197,9 +204,16 @@ def _groups(result, demos) -> list[GroupSummary]:
     L = result.learner
 
     def summary(g: int, framing, members: np.ndarray) -> GroupSummary:
-        return GroupSummary(
-            g, framing, [demos[i].id for i in members], [demos[i].task for i in members]
-        )
+        ids, tasks = [demos[i].id for i in members], [demos[i].task for i in members]
+        return GroupSummary(g, framing, ids, tasks, *origin(g))
+
+    def origin(g: int) -> tuple[int, bool]:
+        """How many grouping groups this one joins, and whether it is part of a split one."""
+        if getattr(L, "regroup_", None) is None or g < 0:
+            return 1, False
+        first, here = np.asarray(L.grouping_.labels_), L.labels_ == g
+        sources = np.unique(first[here])
+        return len(sources), bool(np.any(np.isin(first, sources) & ~here))
 
     out = [
         summary(g, L.group_framings_[g], np.flatnonzero(L.labels_ == g)) for g in range(L.n_groups_)
@@ -306,6 +320,10 @@ def _groups_markdown(name: str, groups: list[dict]) -> list[str]:
         members = ", ".join(
             f"{m} ({t})" for m, t in zip(gr["members"], gr["true_tasks"], strict=True)
         )
+        if gr.get("pieces", 1) > 1:
+            label += f" (joined from {gr['pieces']} by context)"
+        if gr.get("split"):
+            label += " (split by context)"
         rows.append([label, gr["framing"] or "-", members])
     header = ["group", "framing", "members (true task)"]
     return [f"**{name} learner**", "", *markdown_table(header, rows, "r"), ""]

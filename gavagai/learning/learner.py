@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gavagai.learning.context_regroup import ContextRegrouping
 from gavagai.learning.grouping import DefaultGrouping
 from gavagai.learning.policy import CONTACT_DISPLACEMENT, PolicyRecipe, moving_span
 from gavagai.learning.selection import DiscriminantSelector
@@ -61,6 +62,12 @@ def framed_track(states: np.ndarray, velocity: np.ndarray, n: int = TRACK_SAMPLE
     return np.stack([np.interp(u, t, s[:, c]) for c in range(s.shape[1])], axis=1)
 
 
+def _group_contact(labels: np.ndarray, demos: Sequence[Demonstration]) -> np.ndarray:
+    """Per group: whether most of its demonstrations moved the object."""
+    moved = np.array([d.object_moved > CONTACT_DISPLACEMENT for d in demos])
+    return np.array([moved[labels == g].mean() > 0.5 for g in range(labels.max() + 1)], bool)
+
+
 class NoGroupFound(RuntimeError):
     """The grouping found no two demonstrations alike: a fact about the data (too few
     demonstrations of each task, or all unlike each other), not a bug."""
@@ -93,10 +100,14 @@ class Learner:
     contact : bool
         A :class:`DefaultGrouping` never groups a demonstration that moved the
         object (by more than :data:`CONTACT_DISPLACEMENT`) with one that did not.
+    regroup : ContextRegrouping or None
+        Splits a group whose movements end in two places and whose contexts
+        differ, and joins groups of one framing whose contexts no channel tells
+        apart (:mod:`gavagai.learning.context_regroup`); None: off.
     random_state : int or None
     """
 
-    def __init__(
+    def __init__(  # noqa: PLR0913 (one parameter per part, scikit-learn style)
         self,
         framings: Sequence[str],
         similarity: Similarity | None = None,
@@ -105,6 +116,7 @@ class Learner:
         policy: PolicyRecipe | None = None,
         goals: bool = True,
         contact: bool = True,
+        regroup: ContextRegrouping | None = None,
         random_state=None,
     ) -> None:
         self.framings = tuple(framings)
@@ -114,6 +126,7 @@ class Learner:
         self.policy = policy
         self.goals = goals
         self.contact = contact
+        self.regroup = regroup
         self.random_state = random_state
 
     # -- learning -----------------------------------------------------------
@@ -133,8 +146,17 @@ class Learner:
             grouping.random_state = self.random_state
         return grouping
 
-    def fit(self, contexts: np.ndarray, demos: Sequence[Demonstration]) -> Learner:
-        """Group ``demos``, give each group a framing, a context model and a policy."""
+    def fit(
+        self,
+        contexts: np.ndarray,
+        demos: Sequence[Demonstration],
+        channels: Sequence[slice] | None = None,
+    ) -> Learner:
+        """Group ``demos``, give each group a framing, a context model and a policy.
+
+        ``channels`` (optional): the column blocks of ``contexts`` that come from one
+        sense each (:attr:`ContextEncoder.columns_`), for ``regroup``; None: one block.
+        """
         for name in self.framings:
             get_framing(name)  # an unknown framing raises KeyError before any work
         contexts = np.asarray(contexts, float)
@@ -143,9 +165,10 @@ class Learner:
         states, vels = self._framed(demos)
         self.delta_ = (self.similarity or Similarity())(states, vels)
         self.grouping_ = self._fit_grouping(states, vels, demos)
-        self.labels_ = np.asarray(self.grouping_.labels_)
-        self.n_groups_ = int(self.grouping_.n_groups_)
-        self.group_framings_ = [self.framings[int(i)] for i in self.grouping_.framings_]
+        labels, framings = self._regroup(contexts, states, demos, channels)
+        self.labels_ = np.asarray(labels)
+        self.n_groups_ = len(framings)
+        self.group_framings_ = [self.framings[int(i)] for i in framings]
         self.memberships_ = getattr(self.grouping_, "memberships_", None)
         if self.n_groups_ == 0:
             raise NoGroupFound("the grouping found no group of similar demonstrations")
@@ -153,6 +176,19 @@ class Learner:
         self.selector_ = (selector or DiscriminantSelector()).fit(contexts, self.labels_)
         self._fit_policies(demos, states, vels)
         return self
+
+    def _regroup(self, contexts, states, demos, channels) -> tuple[np.ndarray, np.ndarray]:
+        """The grouping's labels and framings, regrouped by context if ``regroup``."""
+        labels, framings = np.asarray(self.grouping_.labels_), self.grouping_.framings_
+        self.regroup_ = None
+        if self.regroup is None:
+            return labels, framings
+        contact = _group_contact(labels, demos)
+        ends = [np.array([s[-1] for s in states_f]) for states_f in states]
+        self.regroup_ = copy.deepcopy(self.regroup).fit(
+            contexts, labels, framings, contact, channels, ends
+        )
+        return self.regroup_.labels_, self.regroup_.framings_
 
     def _fit_grouping(self, states, vels, demos):
         grouping = self._grouping()

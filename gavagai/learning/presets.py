@@ -12,6 +12,7 @@ import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from gavagai.learning.context_regroup import ContextRegrouping
 from gavagai.learning.grouping import DefaultGrouping, PaperGrouping
 from gavagai.learning.learner import Learner
 from gavagai.learning.policy import PolicyRecipe
@@ -149,6 +150,10 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     track_separation: float | None = None,
     cohesion: float | None = 0.4,
     cohesion_min_part: int = 5,
+    regroup: bool = True,
+    min_mixing: float = 0.5,
+    end_separation: float = 8.0,
+    split_min_part: int = 3,
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
     paper's policy recipe on the same groups, to measure that stage alone; see
@@ -176,6 +181,11 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
         policy=recipe,
         goals=goals,
         contact=contact,
+        regroup=(
+            ContextRegrouping(min_mixing, end_separation, split_min_part).check_params()
+            if regroup
+            else None
+        ),
         random_state=random_state,
     )
 

@@ -1,0 +1,288 @@
+"""Regrouping by the context: a group per trigger, where the policies allow it.
+
+A task is a policy *and* the part of the context that triggers it, and two tasks
+never share their trigger (the spec loader refuses contexts that can coincide).
+The grouping sees policies only, and makes two kinds of error the context can
+mend:
+
+* **It splits a task** whose demonstrations it cannot chain together: a LASA
+  shape whose human demonstrations take two routes (``Multi_Models_*``), a
+  figure entered from either side. The pieces have one framing and, drawn from
+  one task, the same distribution of contexts in every channel.
+* **It merges two tasks** whose movements agree in direction wherever they come
+  close: two pushes along one heading that stop at different distances, reaches
+  to two nearby targets. Their demonstrations end in two separate places and
+  their triggers differ.
+
+Both tests compare contexts channel by channel (a channel is a block of context
+columns from one sense: the object's position, the hand start, speech, gesture;
+which of them is linguistic is not known and not needed). Within a channel,
+standardised over the grouped demonstrations, each member of one set looks for
+its nearest neighbour among the members of both sets. If the two sets drew their
+contexts from one distribution, the neighbour is in the other set with
+probability ``n_other / (n_a + n_b - 1)``; if the channel separates them, almost
+never. The *mixing* (:func:`mixing`) is the count of such cross neighbours, both
+ways, over its expectation: 1 for one distribution, 0 for separated ones. Exact
+ties share the count, so a channel in which every demonstration looks the same
+(no gesture at all) mixes fully.
+
+:class:`ContextRegrouping` first splits, then joins:
+
+* a group is split in two when its members' movements end in two clearly separate
+  places (two-means of the end points in the group's framing, the distance
+  between the two means at least ``end_separation`` times the larger RMS spread
+  of a part, both parts of ``min_part`` or more) *and* some channel separates the
+  two parts (mixing below ``min_mixing``); the parts are examined again;
+* two groups of one framing and one contact are joined when their mixing is at
+  least ``min_mixing`` in every channel and some channel sets the two of them
+  apart from all other groups (the trigger they share and no other task has),
+  the most mixed pair first.
+
+Contexts that say nothing (every channel alike for all demonstrations) change no
+group. No label is used: only what the learner perceived and its own groups.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.spatial.distance import cdist
+
+from gavagai.errors import bad_argument
+
+__all__ = ["ContextRegrouping", "cross_neighbours", "mixing", "two_means"]
+
+
+def _standardised(x: np.ndarray) -> np.ndarray:
+    scale = x.std(0)
+    scale = np.where(scale > 1e-12 * (scale.max(initial=0.0) + 1e-300), scale, 1.0)
+    return (x - x.mean(0)) / scale
+
+
+def cross_neighbours(xa: np.ndarray, xb: np.ndarray) -> float:
+    """Members of ``a`` whose nearest other member of ``a`` or ``b`` is in ``b``.
+
+    A member whose nearest distance is shared by several (exact ties, up to 1e-9
+    relative) counts the fraction of them that lie in ``b``.
+    """
+    d2 = cdist(xa, np.vstack([xa, xb]), "sqeuclidean")  # 2-D: no (n, n, d) temporary
+    d2[np.arange(len(xa)), np.arange(len(xa))] = np.inf
+    best = d2.min(axis=1, keepdims=True)
+    tie = d2 <= best + 1e-9 * (1.0 + best)
+    return float((tie[:, len(xa) :].sum(1) / tie.sum(1)).sum())
+
+
+def mixing(count: float, n_a: int, n_b: int) -> float:
+    """Cross neighbours of a pair (both ways) over what one distribution gives.
+
+    One distribution puts a member's neighbour in the other set with probability
+    ``n_other / (n_a + n_b - 1)``: ``2 n_a n_b / (n_a + n_b - 1)`` in all.
+    """
+    return count * (n_a + n_b - 1) / (2.0 * n_a * n_b)
+
+
+def _mix(blocks: list[np.ndarray], a: np.ndarray, b: np.ndarray) -> float:
+    """Mixing of the rows ``a`` and ``b`` (masks) in their least mixed channel."""
+    return min(
+        mixing(cross_neighbours(x[a], x[b]) + cross_neighbours(x[b], x[a]), a.sum(), b.sum())
+        for x in blocks
+    )
+
+
+def two_means(points: np.ndarray, max_iter: int = 100) -> np.ndarray:
+    """Two-means of ``points`` (n, d): a boolean mask of the second cluster.
+
+    Started from the two points farthest apart, so the result does not depend on
+    the order of the points (up to exact ties) and needs no random seed.
+    """
+    d2 = cdist(points, points, "sqeuclidean")
+    i, j = np.unravel_index(int(np.argmax(d2)), d2.shape)
+    centres = points[[i, j]].astype(float)
+    second = None
+    for _ in range(max_iter):
+        dist = cdist(points, centres, "sqeuclidean")
+        new = dist[:, 1] < dist[:, 0]
+        if second is not None and (new == second).all():
+            break
+        second = new
+        if second.all() or not second.any():
+            break
+        centres = np.stack([points[~second].mean(0), points[second].mean(0)])
+    return second
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(((x - x.mean(0)) ** 2).sum(1).mean()))
+
+
+def end_separation(ends: np.ndarray, second: np.ndarray) -> float:
+    """Distance between the two parts' mean end points over the larger RMS spread."""
+    a, b = ends[~second], ends[second]
+    gap = float(np.linalg.norm(a.mean(0) - b.mean(0)))
+    return gap / max(_rms(a), _rms(b), 1e-12 * (gap + 1e-300))
+
+
+class ContextRegrouping:
+    """Split groups whose movements end in two places and whose contexts differ, then
+    join groups whose contexts mix (module docstring).
+
+    Parameters
+    ----------
+    min_mixing : float
+        Joining needs at least this mixing in every channel; splitting needs a
+        channel below it (so a split is never joined back). 0.5, half of what one
+        distribution gives: on development seeds 0-79 of ``gavagai generate``
+        (the default grouping's groups, docs/learners.md) joining at 0.5 made 9
+        right joins and none wrong; 0.35 12 and 2 wrong, 0.25 17 and 4.
+    end_separation : float
+        A split needs the two parts' mean end points this many times the larger
+        RMS spread of a part apart. Two-means of one compact cloud gives about
+        1.5-3; on the same seeds 8 split 9 groups that held two tasks and no
+        task; 6 also split 3 true tasks and 12 missed 4 of the 9.
+    min_part : int
+        Both parts of a split have at least this many members: the mixing of two
+        parts of two is 0 by chance too often (development seeds: three true tasks
+        split 2 + 2 or 2 + 3 at ratio 8).
+
+    Attributes
+    ----------
+    labels_ : ndarray (N,)
+        Group of each demonstration after regrouping (-1 stays ungrouped),
+        numbered by first member.
+    framings_ : ndarray (n_groups_,)
+        Framing index of each group.
+    n_groups_ : int
+    split_ : list of tuple
+        ``(input group, size of one part, size of the other)`` for each split.
+    joined_ : list of tuple
+        The groups (after splitting) joined into one, one tuple per joined group.
+    """
+
+    def __init__(
+        self, min_mixing: float = 0.5, end_separation: float = 8.0, min_part: int = 3
+    ) -> None:
+        self.min_mixing = min_mixing
+        self.end_separation = end_separation
+        self.min_part = min_part
+
+    def check_params(self) -> ContextRegrouping:
+        """Raise ``ValueError`` naming the first parameter that is out of range."""
+        for name in ("min_mixing", "end_separation"):
+            v = getattr(self, name)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | float)
+                or not (np.isfinite(v) and v > 0)
+            ):
+                raise bad_argument(name, f"must be a number > 0, got {v!r}")
+        k = self.min_part
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 2:
+            raise bad_argument("min_part", f"must be an integer >= 2, got {k!r}")
+        return self
+
+    def fit(
+        self,
+        contexts: np.ndarray,
+        labels: np.ndarray,
+        framings: Sequence[int],
+        contact: Sequence[bool],
+        channels: Sequence[slice] | None = None,
+        ends: Sequence[np.ndarray] | None = None,
+    ) -> ContextRegrouping:
+        """Regroup ``labels`` (``framings[g]``, ``contact[g]`` per group).
+
+        ``channels``: the column blocks of ``contexts`` (None: one block).
+        ``ends`` (optional): per framing, each demonstration's last state (N, d_f);
+        without it nothing is split.
+        """
+        self.check_params()
+        labels = np.asarray(labels, int).copy()
+        framings = [int(f) for f in framings]
+        contact = [bool(c) for c in contact]
+        self.split_, self.joined_ = [], []
+        keep = labels >= 0
+        if keep.any():
+            x = np.asarray(contexts, float)
+            blocks = [_standardised(x[keep][:, c]) for c in (channels or [slice(None)])]
+            if ends is not None:
+                self._split(blocks, labels, framings, contact, ends)
+            pieces = self._join(blocks, labels[keep], framings, contact)
+        else:
+            pieces = [[g] for g in range(len(framings))]
+        self._finish(labels, pieces, framings)
+        return self
+
+    def _split(self, blocks, labels, framings, contact, ends) -> None:
+        """Split groups in place (``labels`` and the per-group lists grow)."""
+        keep = np.flatnonzero(labels >= 0)
+        g = 0
+        while g < len(framings):
+            members = np.flatnonzero(labels == g)
+            second = self._two_places(members, ends[framings[g]])
+            if second is None:
+                g += 1
+                continue
+            rows = np.searchsorted(keep, members)
+            a, b = np.zeros(len(keep), bool), np.zeros(len(keep), bool)
+            a[rows[~second]], b[rows[second]] = True, True
+            if _mix(blocks, a, b) >= self.min_mixing:
+                g += 1
+                continue
+            self.split_.append((g, int((~second).sum()), int(second.sum())))
+            labels[members[second]] = len(framings)
+            framings.append(framings[g])
+            contact.append(contact[g])  # the group was all one contact (a cannot-link)
+
+    def _two_places(self, members: np.ndarray, ends: np.ndarray) -> np.ndarray | None:
+        """The second part of a split of ``members`` by end point, or None."""
+        if len(members) < 2 * self.min_part:
+            return None
+        e = np.asarray(ends, float)[members]
+        second = two_means(e)
+        if min(second.sum(), (~second).sum()) < self.min_part:
+            return None
+        return second if end_separation(e, second) >= self.end_separation else None
+
+    def _join(self, blocks, own, framings, contact) -> list[list[int]]:
+        pieces = [[g] for g in range(len(framings))]  # groups in each joined group
+        while True:
+            a, b = self._most_mixed(blocks, own, pieces, framings, contact)
+            if a < 0:
+                return [p for p in pieces if p]
+            pieces[a] += pieces[b]
+            pieces[b] = []
+            own = np.where(own == b, a, own)
+
+    def _most_mixed(self, blocks, own, pieces, framings, contact) -> tuple[int, int]:
+        """The qualifying pair with the highest mixing in its least mixed channel."""
+        best, pair = -np.inf, (-1, -1)
+        alive = [g for g, p in enumerate(pieces) if p]
+        for i, a in enumerate(alive):
+            for b in alive[i + 1 :]:
+                if framings[a] != framings[b] or contact[a] != contact[b]:
+                    continue
+                ia, ib = own == a, own == b
+                m = _mix(blocks, ia, ib)
+                if m >= self.min_mixing and m > best and self._set_apart(blocks, ia | ib):
+                    best, pair = m, (a, b)
+        return pair
+
+    def _set_apart(self, blocks, pair: np.ndarray) -> bool:
+        """Whether some channel sets the pair apart from every other group.
+
+        The positive evidence that two groups are pieces of one task: they share a
+        trigger no other task has. Without it (no other group, or contexts that
+        say nothing: every channel alike for all) nothing is joined.
+        """
+        return not pair.all() and _mix(blocks, pair, ~pair) < self.min_mixing
+
+    def _finish(self, labels, pieces, framings) -> None:
+        members = [np.flatnonzero(np.isin(labels, p)) for p in pieces]
+        order = sorted(range(len(pieces)), key=lambda i: int(members[i].min()))
+        self.labels_ = np.full(len(labels), -1, dtype=int)
+        for new, i in enumerate(order):
+            self.labels_[members[i]] = new
+        self.framings_ = np.array([framings[pieces[i][0]] for i in order], dtype=int)
+        self.n_groups_ = len(order)
+        self.joined_ = [tuple(sorted(pieces[i])) for i in order if len(pieces[i]) > 1]

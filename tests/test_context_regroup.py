@@ -1,0 +1,261 @@
+"""Regrouping by the context (gavagai.learning.context_regroup): joining groups whose
+contexts no channel tells apart, splitting groups whose movements end in two places
+and whose contexts differ."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gavagai.learning.context_regroup import (
+    ContextRegrouping,
+    cross_neighbours,
+    end_separation,
+    mixing,
+    two_means,
+)
+from gavagai.learning.presets import make_learner
+
+
+def _contexts(rng, n, word, noise_dims=4):
+    """``n`` contexts: a one-hot 'word' of 3 and irrelevant uniform positions."""
+    onehot = np.zeros((n, 3))
+    onehot[:, word] = 1.0
+    onehot += rng.normal(0, 0.05, onehot.shape)
+    return np.hstack([onehot, rng.uniform(-1, 1, (n, noise_dims))])
+
+
+CHANNELS = [slice(0, 3), slice(3, None)]
+
+
+def test_mixing_closed_form():
+    # Sizes 3 and 5: one distribution expects 2 * 3 * 5 / 7 cross neighbours.
+    assert mixing(30 / 7, 3, 5) == pytest.approx(1.0)
+    assert mixing(3.0, 3, 5) == pytest.approx(3 * 7 / 30)
+
+
+def test_cross_neighbours_by_hand():
+    # 0 and 1 in a, 0.4 in b: both members of a are nearer 0.4 than each other.
+    assert cross_neighbours(np.array([[0.0], [1.0]]), np.array([[0.4]])) == 2.0
+    # 0 is as near -1 (in b) as 1 (in a): half a count; 1 is nearer 0.
+    assert cross_neighbours(np.array([[0.0], [1.0]]), np.array([[-1.0]])) == 0.5
+
+
+def test_pieces_of_one_context_distribution_are_joined():
+    rng = np.random.default_rng(0)
+    x = np.vstack([_contexts(rng, 12, 0), _contexts(rng, 8, 1)])
+    labels = np.r_[np.zeros(6), np.ones(6), np.full(8, 2)].astype(int)  # word 0 split in two
+    m = ContextRegrouping().fit(x, labels, [1, 1, 1], [False] * 3, CHANNELS)
+    np.testing.assert_array_equal(m.labels_, np.r_[np.zeros(12), np.ones(8)])
+    assert m.n_groups_ == 2 and m.joined_ == [(0, 1)]
+    np.testing.assert_array_equal(m.framings_, [1, 1])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_groups_that_one_channel_tells_apart_stay_apart_among_noisy_channels(seed):
+    """Two adjacent boxes in a 2-D channel, beside 16 dimensions of noise (development
+    seed 69: start boxes 0.4 apart, room noise in the speech channel)."""
+    rng = np.random.default_rng(seed)
+    box = np.vstack([rng.uniform([0, 0], [1, 1], (5, 2)), rng.uniform([0, 1.1], [1, 2.1], (5, 2))])
+    x = np.hstack([box, rng.normal(size=(10, 16))])
+    labels = np.repeat([0, 1], 5)
+    m = ContextRegrouping().fit(x, labels, [0, 0], [False, False], [slice(0, 2), slice(2, None)])
+    np.testing.assert_array_equal(m.labels_, labels)
+    assert m.joined_ == []
+
+
+def test_a_channel_where_every_demonstration_looks_the_same_mixes_fully():
+    rng = np.random.default_rng(5)
+    x = np.vstack([_contexts(rng, 10, 0), _contexts(rng, 6, 1)])
+    x[:, 3:] = 0.0  # no gesture anywhere: ties everywhere in that channel
+    m = ContextRegrouping().fit(
+        x, np.repeat([0, 1, 2], [5, 5, 6]), [0, 0, 0], [False] * 3, CHANNELS
+    )
+    assert m.joined_ == [(0, 1)]
+
+
+def test_contexts_that_say_nothing_join_nothing():
+    """Every channel alike for all demonstrations (no context at all), or no other
+    group to be set apart from: no evidence that two groups are one task."""
+    labels = np.repeat([0, 1, 2], 4)
+    m = ContextRegrouping().fit(np.zeros((12, 5)), labels, [0, 0, 0], [False] * 3, CHANNELS)
+    assert m.joined_ == [] and m.n_groups_ == 3
+    x = _contexts(np.random.default_rng(6), 8, 0)
+    m = ContextRegrouping().fit(x, np.repeat([0, 1], 4), [0, 0], [False, False], CHANNELS)
+    assert m.joined_ == []
+
+
+@pytest.mark.parametrize(
+    ("framings", "contact"), [([0, 1], [False, False]), ([0, 0], [True, False])]
+)
+def test_only_groups_of_one_framing_and_one_contact_are_joined(framings, contact):
+    rng = np.random.default_rng(2)
+    x = _contexts(rng, 10, 0)
+    labels = np.repeat([0, 1], 5)
+    m = ContextRegrouping().fit(x, labels, framings, contact, CHANNELS)
+    np.testing.assert_array_equal(m.labels_, labels)
+
+
+def test_ungrouped_stay_ungrouped_and_groups_are_numbered_by_first_member():
+    rng = np.random.default_rng(3)
+    x = np.vstack([_contexts(rng, 9, 1), _contexts(rng, 5, 2)])
+    labels = np.array([-1, 2, 0, 2, 0, 2, 0, 2, -1, 1, 1, 1, 1, 1])
+    m = ContextRegrouping().fit(x, labels, [0, 0, 0], [False] * 3, CHANNELS)
+    assert m.labels_[0] == m.labels_[8] == -1
+    assert len(set(m.labels_[1:8])) == 1 and m.labels_[1] == 0  # pieces 0 and 2 joined
+    assert set(m.labels_[9:]) == {1}
+
+
+def test_joining_does_not_depend_on_the_order_of_demonstrations():
+    rng = np.random.default_rng(4)
+    x = np.vstack([_contexts(rng, 10, 0), _contexts(rng, 10, 1)])
+    labels = np.repeat([0, 1, 2, 3], 5)
+    a = ContextRegrouping().fit(x, labels, [0, 0, 0, 0], [False] * 4, CHANNELS)
+    assert a.joined_ == [(0, 1), (2, 3)]
+    perm = rng.permutation(20)
+    b = ContextRegrouping().fit(x[perm], labels[perm], [0, 0, 0, 0], [False] * 4, CHANNELS)
+    same = a.labels_[:, None] == a.labels_[None, :]
+    np.testing.assert_array_equal(
+        same[np.ix_(perm, perm)], b.labels_[:, None] == b.labels_[None, :]
+    )
+
+
+def test_two_means_finds_two_clusters_whatever_the_order():
+    rng = np.random.default_rng(7)
+    pts = np.vstack([rng.normal(0, 0.01, (5, 2)), rng.normal([1, 0], 0.01, (4, 2))])
+    second = two_means(pts)
+    assert len(set(second[:5])) == 1 and len(set(second[5:])) == 1 and second[0] != second[5]
+    perm = rng.permutation(9)
+    again = two_means(pts[perm])
+    same = second[:, None] == second[None, :]
+    np.testing.assert_array_equal(same[np.ix_(perm, perm)], again[:, None] == again[None, :])
+    assert not two_means(np.ones((4, 2))).any()  # one place: nothing to split
+
+
+def test_end_separation_closed_form():
+    # Parts {0, 0.2} and {1, 1.2} on a line: means 1 apart, RMS spread 0.1 each.
+    ends = np.array([[0.0], [0.2], [1.0], [1.2]])
+    assert end_separation(ends, np.array([False, False, True, True])) == pytest.approx(10.0)
+
+
+def _pushes(rng, n, far, near, words):
+    """End points of two pushes along one heading (object frame), and contexts."""
+    ends = np.vstack([rng.normal([0, far], 0.02, (n, 2)), rng.normal([0, near], 0.02, (n, 2))])
+    x = np.vstack([_contexts(rng, n, words[0]), _contexts(rng, n, words[1])])
+    return ends, x
+
+
+def _regroup(x, labels, ends, n_groups=1, **kw):
+    return ContextRegrouping(**kw).fit(
+        x, labels, [0] * n_groups, [True] * n_groups, CHANNELS, [ends]
+    )
+
+
+def test_a_group_that_ends_in_two_places_with_two_triggers_is_split():
+    rng = np.random.default_rng(8)
+    ends, x = _pushes(rng, 6, 0.85, 0.31, (0, 1))
+    m = _regroup(x, np.zeros(12, int), ends)
+    np.testing.assert_array_equal(m.labels_, np.repeat([0, 1], 6))
+    assert m.split_ == [(0, 6, 6)] and m.joined_ == []
+
+
+def test_one_trigger_or_one_place_or_small_parts_split_nothing():
+    rng = np.random.default_rng(9)
+    ends, x = _pushes(rng, 6, 0.85, 0.31, (0, 0))  # one word for both: one task
+    assert _regroup(x, np.zeros(12, int), ends).split_ == []
+    ends, x = _pushes(rng, 6, 0.85, 0.31, (0, 1))
+    cloud = rng.uniform(-1, 1, (12, 2))  # ends spread over one region (a figure's)
+    assert _regroup(x, np.zeros(12, int), cloud).split_ == []
+    ends, x = _pushes(rng, 2, 0.85, 0.31, (0, 1))  # parts of two: below min_part
+    assert _regroup(x, np.zeros(4, int), ends).split_ == []
+    assert _regroup(x, np.zeros(4, int), ends, min_part=2).split_ == [(0, 2, 2)]
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), True, "0.5"])
+def test_bad_min_mixing_is_refused_when_the_learner_is_built(bad):
+    with pytest.raises(ValueError, match="min_mixing"):
+        make_learner("default", ("robot",), 0, min_mixing=bad)
+    with pytest.raises(ValueError, match="end_separation"):
+        make_learner("default", ("robot",), 0, end_separation=bad)
+
+
+@pytest.mark.parametrize("bad", [1, 0, 2.5, True])
+def test_bad_split_min_part_is_refused(bad):
+    with pytest.raises(ValueError, match="min_part"):
+        make_learner("default", ("robot",), 0, split_min_part=bad)
+
+
+def test_the_paper_learner_does_not_regroup_and_the_default_can_turn_it_off():
+    assert make_learner("paper", ("robot",), 0).regroup is None
+    assert make_learner("default", ("robot",), 0, regroup=False).regroup is None
+    assert make_learner("default", ("robot",), 0).regroup.min_mixing == 0.5
+
+
+@pytest.mark.slow
+def test_a_lasa_shape_split_by_its_two_routes_is_joined_end_to_end():
+    """Development seed 44 of ``gavagai generate``: task 7-lasa draws Multi_Models_2,
+    whose human demonstrations take two routes; the grouping splits it 4 + 3, the
+    context (one word for both pieces) joins it, and nothing else changes."""
+    from gavagai.experiment import collect, gesture_prototype_episode, learn, speech_episode
+    from gavagai.teacher.generate import random_spec
+
+    spec = random_spec(44)
+    data = collect(spec)
+    args = (spec, data.demos, data.tests, "default", speech_episode(spec))
+    on = learn(*args, gesture_prototype_episode(spec)).learner
+    off = learn(*args, gesture_prototype_episode(spec), regroup=False).learner
+    lasa = np.array([ep.task == "7-lasa" for ep in data.demos])
+    assert len(set(off.labels_[lasa])) == 2
+    assert len(set(on.labels_[lasa])) == 1 and on.labels_[lasa][0] >= 0
+    assert set(on.labels_[~lasa]).isdisjoint(on.labels_[lasa])
+    assert len(on.regroup_.joined_) == 1 and on.n_groups_ == off.n_groups_ - 1
+    same = off.labels_[:, None] == off.labels_[None, :]
+    np.testing.assert_array_equal(
+        same[np.ix_(~lasa, ~lasa)],
+        (on.labels_[:, None] == on.labels_[None, :])[np.ix_(~lasa, ~lasa)],
+    )
+
+
+@pytest.mark.slow
+def test_two_pushes_that_stop_at_different_distances_are_split_end_to_end():
+    """Development seed 8: pushes "away" of 0.85 and 0.31 units, both object-framed,
+    one triggered by a word and one by a gesture. Their directions agree wherever
+    they come close, so the grouping merges them; their ends and triggers differ."""
+    from gavagai.experiment import collect, gesture_prototype_episode, learn, speech_episode
+    from gavagai.teacher.generate import random_spec
+
+    spec = random_spec(8)
+    data = collect(spec)
+    args = (spec, data.demos, data.tests, "default", speech_episode(spec))
+    on = learn(*args, gesture_prototype_episode(spec)).learner
+    off = learn(*args, gesture_prototype_episode(spec), regroup=False).learner
+    task = np.array([ep.task for ep in data.demos])
+    pushes = np.isin(task, ["1-push", "2-push"])
+    assert len(set(off.labels_[pushes])) == 1
+    for name in ("1-push", "2-push"):
+        group = set(on.labels_[task == name])
+        assert len(group) == 1 and set(task[on.labels_ == group.pop()]) == {name}
+    assert len(on.regroup_.split_) == 1 and on.regroup_.joined_ == []
+
+
+def test_the_report_says_which_groups_were_joined_or_split():
+    from types import SimpleNamespace
+
+    from gavagai.evaluation.report import _groups
+
+    # The grouping found groups 0 (demos 0-3) and 1 (4-5) and 2 (6-7); the regrouping
+    # split group 0 in two and joined 1 and 2.
+    learner = SimpleNamespace(
+        labels_=np.array([0, 0, 1, 1, 2, 2, 2, 2]),
+        n_groups_=3,
+        group_framings_=["object", "object", "start"],
+        grouping_=SimpleNamespace(labels_=np.array([0, 0, 0, 0, 1, 1, 2, 2])),
+        regroup_=object(),
+    )
+    demos = [SimpleNamespace(id=f"d{i}", task="t") for i in range(8)]
+    out = _groups(SimpleNamespace(learner=learner), demos)
+    assert [(g.pieces, g.split) for g in out] == [(1, True), (1, True), (2, False)]
+    learner.regroup_ = None
+    assert [(g.pieces, g.split) for g in _groups(SimpleNamespace(learner=learner), demos)] == [
+        (1, False)
+    ] * 3
