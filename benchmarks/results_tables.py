@@ -144,13 +144,53 @@ def spec_section(spec: str, stats: dict, runs: list[dict]) -> list[str]:
     return [*lines, ""]
 
 
+def left_out(spec: str, runs: list[dict], tasks: set[str]) -> list[str]:
+    """Selection and reproduction over the tests of every task but ``tasks``.
+
+    Experiment 2's goal is stated for tasks 1-6, task 7 left out as in the paper:
+    its tests count as wrong in the tables above whenever no group holds it.
+    """
+    learners = list(runs[0]["report"]["learners"])
+    parts = []
+    for name in learners:
+        sel, rep = [], []
+        for r in runs:
+            sec = r["report"]["learners"][name]
+            rates = [v for t, v in sec["selection_per_task"].items() if t not in tasks]
+            per = [v for t, v in sec["reproduction"]["per_task"].items() if t not in tasks]
+            sel.append(statistics.fmean(rates))
+            rep.append(sum(v["n_success"] for v in per) / max(sum(v["n"] for v in per), 1))
+        parts.append(
+            f"{name} selection {100 * statistics.fmean(sel):.1f} %, "
+            f"reproduction {100 * statistics.fmean(rep):.1f} %"
+        )
+    return [
+        f"Without {', '.join(sorted(tasks))} (means over the {len(runs)} seeds of the other "
+        f"tasks' tests, from each `report.json`): " + "; ".join(parts) + ".",
+        "",
+    ]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder", type=Path, help="the sweep's --out folder")
     ap.add_argument("--plots", type=Path, help="copy plots/*.png here and link them")
     ap.add_argument("--first", type=int, help="also plain means over seeds 0 to FIRST-1")
     ap.add_argument("--doc", type=Path, default=Path("docs/results.md"), help="links relative to")
+    ap.add_argument(
+        "--leave-out",
+        action="append",
+        default=[],
+        metavar="SPEC:TASK",
+        help="also selection and reproduction without TASK's tests (repeatable)",
+    )
     args = ap.parse_args()
+    leave: dict[str, set[str]] = defaultdict(set)
+    for item in args.leave_out:
+        spec, sep, task = item.partition(":")
+        if not sep or not task:
+            raise SystemExit(f"--leave-out: expected SPEC:TASK, got {item!r}")
+        leave[spec].add(task)
     stats = json.loads((args.folder / "stats.json").read_text())
     runs = load_runs(args.folder)
     lines: list[str] = []
@@ -162,6 +202,8 @@ def main() -> None:
                 f"{len(runs[spec])}: summarise the sweep again (benchmarks/finish_sweep.py)"
             )
         lines += spec_section(spec, stats, runs[spec])
+        if spec in leave:
+            lines += left_out(spec, runs[spec], leave[spec])
         if args.first:
             lines += first_seeds(spec, runs[spec], args.first)
     if args.plots is not None:
