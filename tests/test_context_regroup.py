@@ -259,25 +259,3 @@ def test_the_report_says_which_groups_were_joined_or_split():
     assert [(g.pieces, g.split) for g in _groups(SimpleNamespace(learner=learner), demos)] == [
         (1, False)
     ] * 3
-
-
-def _approaches(rng, n, offset):
-    """A word (channel 1) shared by two groups whose hand starts (channel 2) lie on
-    either side, and a third group with another word: contexts, labels, channels."""
-    word = np.r_[np.zeros(2 * n), np.ones(n)][:, None] + rng.normal(0, 0.05, (3 * n, 1))
-    start = np.vstack([rng.normal(-1, 0.1, (n, 2)), rng.normal(1, 0.1, (n, 2))])
-    start = np.vstack([start, rng.normal(0, 1, (n, 2))])
-    ends = np.vstack([rng.normal(0, 0.02, (n, 2)), rng.normal([offset, 0], 0.02, (n, 2))])
-    ends = np.vstack([ends, rng.normal(3, 0.02, (n, 2))])
-    return np.hstack([word, start]), np.repeat([0, 1, 2], n), [slice(0, 1), slice(1, 3)], ends
-
-
-@pytest.mark.parametrize(("offset", "joined"), [(0.0, [(0, 1)]), (0.2, [])])
-def test_pieces_that_end_in_one_place_are_joined_though_where_they_started_differs(offset, joined):
-    """A push approached from either side (development seed 29): the start channel
-    tells the two pieces apart, the word they share does not, and they end in one
-    place; ten spreads apart (offset 0.2), they are two tasks."""
-    x, labels, channels, ends = _approaches(np.random.default_rng(10), 5, offset)
-    m = ContextRegrouping().fit(x, labels, [0, 0, 0], [True] * 3, channels, [ends])
-    assert m.joined_ == joined and m.split_ == []
-    assert ContextRegrouping().fit(x, labels, [0, 0, 0], [True] * 3, channels).joined_ == []

@@ -33,15 +33,10 @@ ties share the count, so a channel in which every demonstration looks the same
   between the two means at least ``end_separation`` times the larger RMS spread
   of a part, both parts of ``min_part`` or more) *and* some channel separates the
   two parts (mixing below ``min_mixing``); the parts are examined again;
-* two groups of one framing and one contact are joined when, in some channel,
-  they mix (at least ``min_mixing``) and are set apart from all other groups
-  (the trigger they share and no other task has), and either they mix in every
-  channel, or their movements end in one place (mean end points within
-  ``same_place`` times the larger RMS spread of a group): the pieces of a push
-  approached from either side differ in where the hand started, so the start
-  channel tells them apart, but they end where the push ends. Joins mixed
-  everywhere come first, most mixed first, then those ending in one place,
-  nearest first.
+* two groups of one framing and one contact are joined when their mixing is at
+  least ``min_mixing`` in every channel and some channel sets the two of them
+  apart from all other groups (the trigger they share and no other task has),
+  the most mixed pair first.
 
 Contexts that say nothing (every channel alike for all demonstrations) change no
 group. No label is used: only what the learner perceived and its own groups.
@@ -56,7 +51,7 @@ from scipy.spatial.distance import cdist
 
 from gavagai.errors import bad_argument
 
-__all__ = ["ContextRegrouping", "cross_neighbours", "end_separation", "mixing", "two_means"]
+__all__ = ["ContextRegrouping", "cross_neighbours", "mixing", "two_means"]
 
 
 def _standardised(x: np.ndarray) -> np.ndarray:
@@ -87,14 +82,12 @@ def mixing(count: float, n_a: int, n_b: int) -> float:
     return count * (n_a + n_b - 1) / (2.0 * n_a * n_b)
 
 
-def _channel_mix(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """Mixing of the rows ``a`` and ``b`` (masks) of one channel's contexts ``x``."""
-    return mixing(cross_neighbours(x[a], x[b]) + cross_neighbours(x[b], x[a]), a.sum(), b.sum())
-
-
 def _mix(blocks: list[np.ndarray], a: np.ndarray, b: np.ndarray) -> float:
-    """Mixing of the rows ``a`` and ``b`` in their least mixed channel."""
-    return min(_channel_mix(x, a, b) for x in blocks)
+    """Mixing of the rows ``a`` and ``b`` (masks) in their least mixed channel."""
+    return min(
+        mixing(cross_neighbours(x[a], x[b]) + cross_neighbours(x[b], x[a]), a.sum(), b.sum())
+        for x in blocks
+    )
 
 
 def two_means(points: np.ndarray, max_iter: int = 100) -> np.ndarray:
@@ -151,13 +144,6 @@ class ContextRegrouping:
         Both parts of a split have at least this many members: the mixing of two
         parts of two is 0 by chance too often (development seeds: three true tasks
         split 2 + 2 or 2 + 3 at ratio 8).
-    same_place : float
-        Two groups that share a trigger but not every channel are joined when
-        their mean end points lie within this many times the larger RMS spread of
-        a group. 1, within the ends' own scatter: on the same seeds it joined 4
-        more pairs, all pieces of one task (a push split by the side its approach
-        bows to, seed 29); 2 joined 9 more, 2 of them two tasks (at ratios 1.3 and
-        2.0, where right joins reached 1.8).
 
     Attributes
     ----------
@@ -174,20 +160,15 @@ class ContextRegrouping:
     """
 
     def __init__(
-        self,
-        min_mixing: float = 0.5,
-        end_separation: float = 8.0,
-        min_part: int = 3,
-        same_place: float = 1.0,
+        self, min_mixing: float = 0.5, end_separation: float = 8.0, min_part: int = 3
     ) -> None:
         self.min_mixing = min_mixing
         self.end_separation = end_separation
         self.min_part = min_part
-        self.same_place = same_place
 
     def check_params(self) -> ContextRegrouping:
         """Raise ``ValueError`` naming the first parameter that is out of range."""
-        for name in ("min_mixing", "end_separation", "same_place"):
+        for name in ("min_mixing", "end_separation"):
             v = getattr(self, name)
             if (
                 isinstance(v, bool)
@@ -224,11 +205,9 @@ class ContextRegrouping:
         if keep.any():
             x = np.asarray(contexts, float)
             blocks = [_standardised(x[keep][:, c]) for c in (channels or [slice(None)])]
-            kept_ends = None
             if ends is not None:
                 self._split(blocks, labels, framings, contact, ends)
-                kept_ends = [np.asarray(e, float)[keep] for e in ends]
-            pieces = self._join(blocks, labels[keep], framings, contact, kept_ends)
+            pieces = self._join(blocks, labels[keep], framings, contact)
         else:
             pieces = [[g] for g in range(len(framings))]
         self._finish(labels, pieces, framings)
@@ -265,19 +244,18 @@ class ContextRegrouping:
             return None
         return second if end_separation(e, second) >= self.end_separation else None
 
-    def _join(self, blocks, own, framings, contact, ends) -> list[list[int]]:
+    def _join(self, blocks, own, framings, contact) -> list[list[int]]:
         pieces = [[g] for g in range(len(framings))]  # groups in each joined group
         while True:
-            a, b = self._best_join(blocks, own, pieces, framings, contact, ends)
+            a, b = self._most_mixed(blocks, own, pieces, framings, contact)
             if a < 0:
                 return [p for p in pieces if p]
             pieces[a] += pieces[b]
             pieces[b] = []
             own = np.where(own == b, a, own)
 
-    def _best_join(self, blocks, own, pieces, framings, contact, ends) -> tuple[int, int]:
-        """The pair to join first (-1, -1 for none): mixed everywhere, most mixed
-        first, then those ending in one place, nearest first."""
+    def _most_mixed(self, blocks, own, pieces, framings, contact) -> tuple[int, int]:
+        """The qualifying pair with the highest mixing in its least mixed channel."""
         best, pair = -np.inf, (-1, -1)
         alive = [g for g, p in enumerate(pieces) if p]
         for i, a in enumerate(alive):
@@ -285,37 +263,19 @@ class ContextRegrouping:
                 if framings[a] != framings[b] or contact[a] != contact[b]:
                     continue
                 ia, ib = own == a, own == b
-                mixes = [_channel_mix(x, ia, ib) for x in blocks]
-                score = 1.0 + min(mixes) if min(mixes) >= self.min_mixing else -np.inf
-                if score == -np.inf and ends is not None:
-                    score = self._same_place(ends[framings[a]], ia, ib)
-                if score > best and self._share_trigger(blocks, mixes, ia | ib):
-                    best, pair = score, (a, b)
+                m = _mix(blocks, ia, ib)
+                if m >= self.min_mixing and m > best and self._set_apart(blocks, ia | ib):
+                    best, pair = m, (a, b)
         return pair
 
-    def _same_place(self, ends: np.ndarray, ia: np.ndarray, ib: np.ndarray) -> float:
-        """In (0, 1] when the two groups' mean end points lie within ``same_place``
-        times the larger RMS spread (closer: higher), else -inf."""
-        ea, eb = ends[ia], ends[ib]
-        if len(ea) < 2 or len(eb) < 2:
-            return -np.inf
-        gap = float(np.linalg.norm(ea.mean(0) - eb.mean(0)))
-        reach = self.same_place * max(_rms(ea), _rms(eb))
-        return 1.0 - gap / reach if gap < reach else -np.inf
+    def _set_apart(self, blocks, pair: np.ndarray) -> bool:
+        """Whether some channel sets the pair apart from every other group.
 
-    def _share_trigger(self, blocks, mixes, pair: np.ndarray) -> bool:
-        """Whether, in some channel, the pair mixes and is set apart from every other group.
-
-        The positive evidence that two groups are pieces of one task: a trigger they
-        share and no other task has. Without it (no other group, or contexts that
+        The positive evidence that two groups are pieces of one task: they share a
+        trigger no other task has. Without it (no other group, or contexts that
         say nothing: every channel alike for all) nothing is joined.
         """
-        if pair.all():
-            return False
-        return any(
-            m >= self.min_mixing and _channel_mix(x, pair, ~pair) < self.min_mixing
-            for m, x in zip(mixes, blocks, strict=True)
-        )
+        return not pair.all() and _mix(blocks, pair, ~pair) < self.min_mixing
 
     def _finish(self, labels, pieces, framings) -> None:
         members = [np.flatnonzero(np.isin(labels, p)) for p in pieces]

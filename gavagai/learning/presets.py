@@ -154,7 +154,6 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     min_mixing: float = 0.5,
     end_separation: float = 8.0,
     split_min_part: int = 3,
-    same_place: float = 1.0,
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
     paper's policy recipe on the same groups, to measure that stage alone; see
@@ -183,7 +182,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
         goals=goals,
         contact=contact,
         regroup=(
-            ContextRegrouping(min_mixing, end_separation, split_min_part, same_place).check_params()
+            ContextRegrouping(min_mixing, end_separation, split_min_part).check_params()
             if regroup
             else None
         ),
