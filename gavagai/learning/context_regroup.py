@@ -51,7 +51,7 @@ from scipy.spatial.distance import cdist
 
 from gavagai.errors import bad_argument
 
-__all__ = ["ContextRegrouping", "cross_neighbours", "mixing", "two_means"]
+__all__ = ["ContextRegrouping", "cross_neighbours", "end_separation", "mixing", "two_means"]
 
 
 def _standardised(x: np.ndarray) -> np.ndarray:
