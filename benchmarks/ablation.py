@@ -1,12 +1,13 @@
 """Ablation of the default learner: each change alone, on the same demonstrations.
 
-The default learner differs from the paper's in six parts (``docs/learners.md``):
+The default learner differs from the paper's in seven parts (``docs/learners.md``):
 perception (prototypes and widths from the demonstrations' own sounds and
 gestures), the similarity's symmetrisation (max instead of min) and its gap
 (``max_gap``), the grouping (agglomerative with a gap test instead of Algorithm 1;
 it alone can see goals and contact and keep cohesive parts apart, three more
-changes), the selector (shrinkage discriminant instead of per-dimension Gaussians)
-and the policy recipe.
+changes), the regrouping by the context (split and join groups by their contexts
+and end points; it works on any grouping's groups), the selector (shrinkage
+discriminant instead of per-dimension Gaussians) and the policy recipe.
 Each change is applied alone to the paper learner (``paper+X``) and removed alone
 from the default (``default-X``); every configuration learns from the same
 replayed demonstrations and reproduces the same tests of each run.
@@ -38,6 +39,7 @@ from gavagai.experiment import (
     learn,
     reproduce_tests,
 )
+from gavagai.learning.context_regroup import ContextRegrouping
 from gavagai.learning.grouping import DefaultGrouping, PaperGrouping
 from gavagai.learning.learner import Learner
 from gavagai.learning.policy import PolicyRecipe
@@ -64,6 +66,7 @@ PAPER = {
     "goals": False,
     "contact": False,
     "cohesion": False,
+    "regroup": False,
     "selector": False,
     "policy": False,
 }
@@ -111,6 +114,7 @@ def build(parts: dict[str, bool]):
             policy=PolicyRecipe() if parts["policy"] else PolicyRecipe.paper(20, 2),
             goals=parts["goals"],
             contact=parts["contact"],
+            regroup=ContextRegrouping() if parts["regroup"] else None,
             random_state=random_state,
         )
 
