@@ -174,13 +174,13 @@ def grouping_scores(
     if missing:
         raise bad_argument("classes", f"no policy class for task {missing[0]!r}")
     tasks = list(dict.fromkeys(labels_true))
-    scored_as = _scored_as(tasks, classes, written["group_of_task"])
-    merged = any(scored_as[t] != t for t in tasks)  # else the tasks as written: no rescoring
-    scored = _task_scores([scored_as[t] for t in labels_true], labels_pred) if merged else written
-    per_task = {t: scored["per_task"][scored_as[t]] for t in tasks}
     by_class: dict[str, list[str]] = defaultdict(list)
     for t in tasks:
         by_class[classes[t]].append(t)
+    scored_as = _scored_as(by_class, written["group_of_task"])
+    merged = any(scored_as[t] != t for t in tasks)  # else the tasks as written: no rescoring
+    scored = _task_scores([scored_as[t] for t in labels_true], labels_pred) if merged else written
+    per_task = {t: scored["per_task"][scored_as[t]] for t in tasks}
     shared = [names for names in by_class.values() if len(names) > 1]
     return scored | {
         "ari_as_written": written["ari"],
@@ -193,14 +193,11 @@ def grouping_scores(
     }
 
 
-def _scored_as(tasks: list[str], classes: Mapping[str, str], group_of_task: dict) -> dict:
+def _scored_as(by_class: Mapping[str, list[str]], group_of_task: dict) -> dict:
     """Each task's label for scoring: its policy class where the learner gave the
     class's tasks one group (their majority groups coincide), else the task itself."""
-    members: dict[str, list[str]] = defaultdict(list)
-    for t in tasks:
-        members[classes[t]].append(t)
     out = {}
-    for cls, names in members.items():
+    for cls, names in by_class.items():
         groups = {group_of_task[t] for t in names}
         merged = len(names) > 1 and len(groups) == 1 and None not in groups
         out |= {t: cls if merged else t for t in names}

@@ -50,6 +50,7 @@ import numpy as np
 from scipy.spatial.distance import cdist
 
 from gavagai.errors import bad_argument
+from gavagai.learning.grouping import _relabel
 
 __all__ = ["ContextRegrouping", "cross_neighbours", "end_separation", "mixing", "two_means"]
 
@@ -280,9 +281,7 @@ class ContextRegrouping:
     def _finish(self, labels, pieces, framings) -> None:
         members = [np.flatnonzero(np.isin(labels, p)) for p in pieces]
         order = sorted(range(len(pieces)), key=lambda i: int(members[i].min()))
-        self.labels_ = np.full(len(labels), -1, dtype=int)
-        for new, i in enumerate(order):
-            self.labels_[members[i]] = new
+        self.labels_ = _relabel(members, len(labels))  # the grouping's numbering rule
         self.framings_ = np.array([framings[pieces[i][0]] for i in order], dtype=int)
         self.n_groups_ = len(order)
         self.joined_ = [tuple(sorted(pieces[i])) for i in order if len(pieces[i]) > 1]

@@ -62,9 +62,14 @@ def framed_track(states: np.ndarray, velocity: np.ndarray, n: int = TRACK_SAMPLE
     return np.stack([np.interp(u, t, s[:, c]) for c in range(s.shape[1])], axis=1)
 
 
+def _moved(demos: Sequence[Demonstration]) -> np.ndarray:
+    """Per demonstration: whether it moved the object (the hand touched it)."""
+    return np.array([d.object_moved > CONTACT_DISPLACEMENT for d in demos])
+
+
 def _group_contact(labels: np.ndarray, demos: Sequence[Demonstration]) -> np.ndarray:
     """Per group: whether most of its demonstrations moved the object."""
-    moved = np.array([d.object_moved > CONTACT_DISPLACEMENT for d in demos])
+    moved = _moved(demos)
     return np.array([moved[labels == g].mean() > 0.5 for g in range(labels.max() + 1)], bool)
 
 
@@ -199,7 +204,7 @@ class Learner:
             v = vels[0]  # the same speeds in every framing (rotations keep them)
             tracks = [np.stack([framed_track(x, v[i]) for i, x in enumerate(s)]) for s in states]
         if self.contact:
-            moved = np.array([d.object_moved > CONTACT_DISPLACEMENT for d in demos])
+            moved = _moved(demos)
         return grouping.fit(self.delta_, tracks=tracks, moved=moved)
 
     def _fit_policies(self, demos, states, vels) -> None:
