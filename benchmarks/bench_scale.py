@@ -34,6 +34,15 @@ demonstrations fit the loader's 7200 s bound on simulated movement; ``--seed
 of issue 10 (default learner's perception + learning <= 60 s, the paper
 learner's <= 120 s, the whole run <= 600 s), the run's peak resident memory, and
 each learner's ARI, tasks recovered, selection and reproduction.
+
+``--quality-runs`` measures quality as data grows on the whole pipeline instead of
+the synthetic data: ``experiments/exp1.toml`` and ``experiments/exp2_beyond.toml``
+at 4, 10, 40 and 100 demonstrations per task (experiment 1 at 90: 100 would
+simulate about 7850 s of movement, over the loader's 7200 s bound), spec seeds
+0-4, both learners, no video and no figures, on the sweep engine (``--workers``,
+Ray above 1; about 10 minutes here with 2). ``bench="quality_run"`` per spec,
+demonstrations per task and learner: mean and lowest ARI, tasks recovered per
+seed, mean selection and reproduction.
 """
 
 from __future__ import annotations
@@ -243,17 +252,73 @@ def whole_run(seed: int = 5, tasks: int = 10, demos: int = 100) -> None:
           "learners": result["learners"], "load_avg_1min": result["load_avg_1min"]})  # fmt: skip
 
 
+QUALITY_RUNS = {"exp1": (4, 10, 40, 90), "exp2_beyond": (4, 10, 40, 100)}
+
+
+def quality_runs(seeds: list[int], workers: int) -> None:
+    """Both learners, whole runs, as demonstrations per task grow (module docstring)."""
+    from gavagai import sweep
+
+    root = Path(__file__).resolve().parents[1]
+    jobs = []
+    for name, sizes in QUALITY_RUNS.items():
+        setting = "spec.demos_per_task=" + ",".join(map(str, sizes))
+        jobs += sweep.expand([root / "experiments" / f"{name}.toml"], seeds, [setting])
+    if workers > 1:
+        sweep.connect_ray(None, workers)
+    outcomes = list(sweep.run_ray(jobs, workers) if workers > 1 else sweep.run_serial(jobs))
+    sweep.disconnect_ray()
+    cells: dict = {}
+    for o in sorted(outcomes, key=lambda o: (o.job.spec_name, o.job.setting, o.job.seed)):
+        if o.report is None:
+            emit({"bench": "quality_run", "spec": o.job.spec_name, "seed": o.job.seed,
+                  "setting": o.job.setting, "error": o.error.splitlines()[-1]})  # fmt: skip
+            continue
+        per_task = dict(o.job.setting)["spec.demos_per_task"]
+        for learner, sec in o.report["learners"].items():
+            cells.setdefault((o.job.spec_name, per_task, learner), []).append((o.job.seed, sec))
+    for (spec, per_task, learner), runs in sorted(cells.items()):
+        ari = [sec["grouping"]["ari"] for _, sec in runs]
+        emit(
+            {
+                "bench": "quality_run",
+                "spec": spec,
+                "per_task": per_task,
+                "learner": learner,
+                "seeds": [seed for seed, _ in runs],
+                "ari_mean": round(float(np.mean(ari)), 3),
+                "ari_min": round(float(np.min(ari)), 3),
+                "tasks_recovered_per_seed": [sec["grouping"]["tasks_recovered"] for _, sec in runs],
+                "n_tasks": runs[0][1]["grouping"]["n_tasks"],
+                "selection_mean": round(
+                    float(np.mean([s["selection_accuracy"] for _, s in runs])), 3
+                ),
+                "reproduction_mean": round(
+                    float(np.mean([s["reproduction"]["success_rate"] for _, s in runs])), 3
+                ),
+            }
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="N = 20, 50, 100 only")
     parser.add_argument("--quality", action="store_true", help="ARI against demos per task")
     parser.add_argument("--run", action="store_true", help="a whole run, N = 1000, both learners")
     parser.add_argument(
+        "--quality-runs",
+        action="store_true",
+        help="whole runs of exp1 and exp2_beyond as data grows",
+    )
+    parser.add_argument("--workers", type=int, default=2, help="--quality-runs' runs at once")
+    parser.add_argument(
         "--seed", type=int, default=5, help="--run's spec seed (5: development; 1000: reporting)"
     )
     args = parser.parse_args()
     if args.run:
         return whole_run(args.seed)
+    if args.quality_runs:
+        return quality_runs(list(range(5)), args.workers)
     # Compile the numba kernels outside the timings.
     s, v, _, _ = experiment1(0, per_task=2)
     for setting in SETTINGS:

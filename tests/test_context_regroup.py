@@ -4,17 +4,24 @@ and whose contexts differ."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from gavagai.learning.context_regroup import (
     ContextRegrouping,
+    _standardised,
     cross_neighbours,
     end_separation,
     mixing,
+    own_trigger,
+    shared_trigger,
     two_means,
 )
 from gavagai.learning.presets import make_learner
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 
 
 def _contexts(rng, n, word, noise_dims=4):
@@ -171,6 +178,78 @@ def test_one_trigger_or_one_place_or_small_parts_split_nothing():
     assert _regroup(x, np.zeros(4, int), ends, min_part=2).split_ == [(0, 2, 2)]
 
 
+def _grid(x0: float, x1: float, nx: int) -> np.ndarray:
+    """Cell centres of an ``nx`` x 2 grid over [x0, x1] x [0.5, 1.5]."""
+    xs = np.linspace(x0, x1, 2 * nx + 1)[1::2]
+    return np.array([(x, y) for y in (0.75, 1.25) for x in xs])
+
+
+def _sides(rng, others_x=(-1.0, 1.0)):
+    """A push split by the side its approach comes from: pieces 0 (8 objects left of
+    x = 0) and 1 (8 right of it), one gesture for both; groups 2 and 3 have gestures
+    of their own and 16 objects over ``others_x``, in the pieces' two rows and
+    between their columns. Channels: object, gesture."""
+    xs = np.linspace(*others_x, 17)[1::2] + (others_x[1] - others_x[0]) / 32
+    others = np.array([(x, y) for y in (0.75, 1.25) for x in xs])
+    obj = np.vstack([_grid(-1, 0, 4), _grid(0, 1, 4), others[0::2], others[1::2]])
+    gesture = np.zeros((32, 3))
+    gesture[np.arange(32), np.repeat([0, 0, 1, 2], 8)] = 1.0
+    # One gesture class looks the same in every member (ties: full mixing), so only
+    # the object channel, jittered, is under test.
+    x = np.hstack([obj + rng.normal(0, 0.02, obj.shape), gesture])
+    return x, np.repeat([0, 1, 2, 3], 8), [slice(0, 2), slice(2, 5)]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_pieces_that_differ_only_by_a_side_effect_are_joined(seed):
+    """The pieces do not mix in the object channel, but each still mixes there with
+    the other groups: no trigger of its own. Their gesture is one they share."""
+    x, labels, channels = _sides(np.random.default_rng(seed))
+    m = ContextRegrouping().fit(x, labels, [1] * 4, [True] * 4, channels)
+    assert m.joined_ == [(0, 1)] and m.n_groups_ == 3
+    a, b, rest = (labels == 0), (labels == 1), labels >= 2
+    blocks = [_standardised(x[:, c]) for c in channels]
+    assert shared_trigger(blocks, a, b, 0.5) and not own_trigger(blocks, a, b, 0.5)
+    assert own_trigger(blocks, labels == 2, labels == 3, 0.5)  # two gestures of their own
+    assert not shared_trigger(blocks, a, rest, 0.5)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_piece_set_apart_from_every_other_group_is_not_joined(seed):
+    """Every other group's objects lie right of x = 0: the left piece's object
+    region is a trigger of its own, whatever the gesture says."""
+    x, labels, channels = _sides(np.random.default_rng(seed), others_x=(0.0, 1.0))
+    m = ContextRegrouping().fit(x, labels, [1] * 4, [True] * 4, channels)
+    assert m.joined_ == [] and m.n_groups_ == 4
+
+
+def test_with_no_other_group_the_partner_is_what_a_trigger_sets_apart_from():
+    x = np.r_[np.zeros(5), np.ones(5)][:, None] + np.random.default_rng(1).normal(0, 0.01, (10, 1))
+    a = np.r_[np.ones(5, bool), np.zeros(5, bool)]
+    assert own_trigger([x], a, ~a, 0.5) and not shared_trigger([x], a, ~a, 0.5)
+
+
+@pytest.mark.parametrize(("others_x", "split"), [((-1.0, 1.0), False), ((2.0, 3.0), True)])
+def test_a_split_needs_a_part_with_a_trigger_of_its_own(others_x, split):
+    """A group ending in two places whose parts differ in a channel: it is split only
+    if that channel also sets one part apart from the other groups (a figure whose
+    end follows where the hand starts is entered at one of two corners)."""
+    rng = np.random.default_rng(10)
+    x, labels, channels = _sides(rng, others_x=others_x)
+    x[:, 2:] = 0.0  # no gesture: the object channel alone tells the parts apart
+    ends = np.vstack(
+        [
+            rng.normal([0, 1], 0.01, (8, 2)),
+            rng.normal([1, 0], 0.01, (8, 2)),
+            rng.normal(size=(16, 2)),
+        ]
+    )
+    labels = np.where(labels == 1, 0, labels)  # pieces 0 and 1 as one group
+    labels = np.where(labels > 1, labels - 1, labels)
+    m = ContextRegrouping().fit(x, labels, [0] * 3, [False] * 3, channels, [ends])
+    assert (m.split_ == [(0, 8, 8)]) is split
+
+
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), True, "0.5"])
 def test_bad_min_mixing_is_refused_when_the_learner_is_built(bad):
     with pytest.raises(ValueError, match="min_mixing"):
@@ -214,6 +293,30 @@ def test_a_lasa_shape_split_by_its_two_routes_is_joined_end_to_end():
         same[np.ix_(~lasa, ~lasa)],
         (on.labels_[:, None] == on.labels_[None, :])[np.ix_(~lasa, ~lasa)],
     )
+
+
+@pytest.mark.slow
+def test_a_push_split_by_its_approach_side_is_joined_end_to_end():
+    """exp2_beyond, seed 1, 10 demonstrations per task: the grouping splits 6-push 6 + 4
+    by the side its approach comes from (the object lies left or right of the hand
+    start, so the pieces do not mix in the object channel); one gesture triggers both."""
+    import dataclasses
+
+    from gavagai.experiment import collect, gesture_prototype_episode, learn, speech_episode
+    from gavagai.teacher.spec import load_spec
+
+    spec = dataclasses.replace(load_spec(EXPERIMENTS / "exp2_beyond.toml"), seed=1)
+    spec = dataclasses.replace(spec, demos_per_task=10)
+    data = collect(spec)
+    args = (spec, data.demos, data.tests, "default", speech_episode(spec))
+    on = learn(*args, gesture_prototype_episode(spec)).learner
+    task = np.array([ep.task for ep in data.demos])
+    push = task == "6-push"
+    assert len(set(on.grouping_.labels_[push])) == 2
+    assert len(set(on.labels_[push])) == 1 and set(task[on.labels_ == on.labels_[push][0]]) == {
+        "6-push"
+    }
+    assert on.regroup_.joined_ and on.regroup_.split_ == []
 
 
 @pytest.mark.slow

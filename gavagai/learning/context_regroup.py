@@ -26,17 +26,23 @@ ways, over its expectation: 1 for one distribution, 0 for separated ones. Exact
 ties share the count, so a channel in which every demonstration looks the same
 (no gesture at all) mixes fully.
 
-:class:`ContextRegrouping` first splits, then joins:
+:class:`ContextRegrouping` first splits, then joins, and both ask one question of a
+pair of parts: does one of them have a trigger of its own, a channel in which the
+two do not mix and it is set apart from every other group as well
+(:func:`own_trigger`)? Parts that differ only in a channel where each still mixes
+with other groups differ by a side effect: a push approached from the left or
+the right of the object, as the object lies left or right of the hand start.
 
 * a group is split in two when its members' movements end in two clearly separate
   places (two-means of the end points in the group's framing, the distance
   between the two means at least ``end_separation`` times the larger RMS spread
-  of a part, both parts of ``min_part`` or more) *and* some channel separates the
-  two parts (mixing below ``min_mixing``); the parts are examined again;
-* two groups of one framing and one contact are joined when their mixing is at
-  least ``min_mixing`` in every channel and some channel sets the two of them
-  apart from all other groups (the trigger they share and no other task has),
-  the most mixed pair first.
+  of a part, both parts of ``min_part`` or more) *and* one part has a trigger of
+  its own; the parts are examined again;
+* two groups of one framing and one contact are joined when some channel in
+  which they mix sets the two of them apart from all other groups (the trigger
+  they share and no other task has, :func:`shared_trigger`) and neither has a
+  trigger of its own, the most mixed pair (in its least mixed channel) first.
+  So a split is never joined back.
 
 Contexts that say nothing (every channel alike for all demonstrations) change no
 group. No label is used: only what the learner perceived and its own groups.
@@ -52,7 +58,16 @@ from scipy.spatial.distance import cdist
 from gavagai.errors import bad_argument
 from gavagai.learning.grouping import _relabel
 
-__all__ = ["ContextRegrouping", "cross_neighbours", "end_separation", "mixing", "two_means"]
+__all__ = [
+    "ContextRegrouping",
+    "channel_mixing",
+    "cross_neighbours",
+    "end_separation",
+    "mixing",
+    "own_trigger",
+    "shared_trigger",
+    "two_means",
+]
 
 
 def _standardised(x: np.ndarray) -> np.ndarray:
@@ -83,10 +98,46 @@ def mixing(count: float, n_a: int, n_b: int) -> float:
     return count * (n_a + n_b - 1) / (2.0 * n_a * n_b)
 
 
+def channel_mixing(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Mixing of the rows ``a`` and ``b`` (masks) of one channel ``x``."""
+    return mixing(cross_neighbours(x[a], x[b]) + cross_neighbours(x[b], x[a]), a.sum(), b.sum())
+
+
 def _mix(blocks: list[np.ndarray], a: np.ndarray, b: np.ndarray) -> float:
     """Mixing of the rows ``a`` and ``b`` (masks) in their least mixed channel."""
-    return min(
-        mixing(cross_neighbours(x[a], x[b]) + cross_neighbours(x[b], x[a]), a.sum(), b.sum())
+    return min(channel_mixing(x, a, b) for x in blocks)
+
+
+def own_trigger(blocks: list[np.ndarray], a: np.ndarray, b: np.ndarray, threshold: float) -> bool:
+    """Whether one of ``a`` and ``b`` (masks) has a trigger of its own.
+
+    That is, a channel in which the two do not mix (mixing below ``threshold``)
+    and one of them is set apart from every other row as well (the rows of
+    neither; with no such rows, from its partner alone). Two parts that differ
+    only where each still mixes with other groups differ by a side effect (the
+    side an approach comes from follows where the object lies), not by what
+    triggers them.
+    """
+    rest = ~(a | b)
+    for x in blocks:
+        if channel_mixing(x, a, b) >= threshold:
+            continue
+        if not rest.any() or min(channel_mixing(x, p, rest) for p in (a, b)) < threshold:
+            return True
+    return False
+
+
+def shared_trigger(
+    blocks: list[np.ndarray], a: np.ndarray, b: np.ndarray, threshold: float
+) -> bool:
+    """Whether some channel in which ``a`` and ``b`` mix sets the two of them apart from
+    every other row: the trigger they share and no other task has. Without other
+    rows (or with contexts that say nothing) there is none."""
+    pair = a | b
+    if pair.all():
+        return False
+    return any(
+        channel_mixing(x, a, b) >= threshold and channel_mixing(x, pair, ~pair) < threshold
         for x in blocks
     )
 
@@ -131,11 +182,14 @@ class ContextRegrouping:
     Parameters
     ----------
     min_mixing : float
-        Joining needs at least this mixing in every channel; splitting needs a
-        channel below it (so a split is never joined back). 0.5, half of what one
-        distribution gives: on development seeds 0-79 of ``gavagai generate``
-        (the default grouping's groups, docs/learners.md) joining at 0.5 made 9
-        right joins and none wrong; 0.35 12 and 2 wrong, 0.25 17 and 4.
+        Two sets whose mixing in a channel is below this are told apart by it
+        (for a trigger of one's own, and for a trigger shared against the other
+        groups). 0.5, half of what one distribution gives: on development seeds
+        0-79 of ``gavagai generate`` (the default grouping's groups,
+        docs/learners.md), joining only pairs that mix at least this much in
+        every channel made 9 right joins and none wrong at 0.5; 0.35 12 and 2
+        wrong, 0.25 17 and 4. Allowing the channels where neither has a trigger
+        of its own adds 6 right joins and no wrong one.
     end_separation : float
         A split needs the two parts' mean end points this many times the larger
         RMS spread of a part apart. Two-means of one compact cloud gives about
@@ -227,7 +281,7 @@ class ContextRegrouping:
             rows = np.searchsorted(keep, members)
             a, b = np.zeros(len(keep), bool), np.zeros(len(keep), bool)
             a[rows[~second]], b[rows[second]] = True, True
-            if _mix(blocks, a, b) >= self.min_mixing:
+            if not own_trigger(blocks, a, b, self.min_mixing):
                 g += 1
                 continue
             self.split_.append((g, int((~second).sum()), int(second.sum())))
@@ -256,27 +310,25 @@ class ContextRegrouping:
             own = np.where(own == b, a, own)
 
     def _most_mixed(self, blocks, own, pieces, framings, contact) -> tuple[int, int]:
-        """The qualifying pair with the highest mixing in its least mixed channel."""
+        """The qualifying pair with the highest mixing in its least mixed channel.
+
+        A pair qualifies when it has one framing and one contact, a shared trigger
+        and neither piece a trigger of its own (:func:`shared_trigger`,
+        :func:`own_trigger`).
+        """
         best, pair = -np.inf, (-1, -1)
         alive = [g for g, p in enumerate(pieces) if p]
+        t = self.min_mixing
         for i, a in enumerate(alive):
             for b in alive[i + 1 :]:
                 if framings[a] != framings[b] or contact[a] != contact[b]:
                     continue
                 ia, ib = own == a, own == b
                 m = _mix(blocks, ia, ib)
-                if m >= self.min_mixing and m > best and self._set_apart(blocks, ia | ib):
-                    best, pair = m, (a, b)
+                if m > best and shared_trigger(blocks, ia, ib, t):
+                    if not own_trigger(blocks, ia, ib, t):
+                        best, pair = m, (a, b)
         return pair
-
-    def _set_apart(self, blocks, pair: np.ndarray) -> bool:
-        """Whether some channel sets the pair apart from every other group.
-
-        The positive evidence that two groups are pieces of one task: they share a
-        trigger no other task has. Without it (no other group, or contexts that
-        say nothing: every channel alike for all) nothing is joined.
-        """
-        return not pair.all() and _mix(blocks, pair, ~pair) < self.min_mixing
 
     def _finish(self, labels, pieces, framings) -> None:
         members = [np.flatnonzero(np.isin(labels, p)) for p in pieces]
