@@ -32,7 +32,8 @@ class GroupPolicy:
     ``docs/learners.md``). Within the "tube" of the demonstrations (their spread:
     see :func:`_tube_radius`) the
     policy is ILO-GMR plus a weak spring (``spring``, 1/s), across the direction
-    of motion, towards the middle of the nearest demonstrated states; it stops
+    of motion, towards the middle of the demonstrations: the mean of each
+    demonstration's nearest state within the tube (:meth:`_centre`). It stops
     the slow outward or inward drift of closed figures (corners overshot lap
     after lap; the paper's triangle drifting inwards); beyond the tube the command
     blends, over two more tube radii, into a move towards the nearest
@@ -40,7 +41,6 @@ class GroupPolicy:
     """
 
     spring = 3.0
-    spring_neighbors = 8
 
     def __init__(
         self,
@@ -58,9 +58,26 @@ class GroupPolicy:
             X = np.concatenate(states)
             self._tree = cKDTree(X)
             self._X = X
+            self._owner = np.repeat(np.arange(len(states)), [len(x) for x in states])
             self.tube_ = _tube_radius(states)
             speeds = np.linalg.norm(np.concatenate(velocities), axis=1)
             self.speed_ = float(np.median(speeds[speeds > 0.05 * speeds.max()]))
+
+    def _centre(self, state: np.ndarray, d: float) -> np.ndarray:
+        """From ``state`` to the mean of each demonstration's nearest state within the
+        tube (within ``d``, the nearest distance, when that is farther).
+
+        One state per demonstration: the 8 nearest states, as before, all lay on
+        the nearest few demonstrations once there were dozens, and a closed
+        figure drawn at slightly different sizes was reproduced along the
+        outermost ones (exp1's small square at 40 demonstrations per task:
+        coverage 0.83, every test failed; docs/learners.md, "Policies").
+        """
+        ball = np.asarray(self._tree.query_ball_point(state, r=max(self.tube_, d) * (1 + 1e-9)))
+        dist = np.linalg.norm(self._X[ball] - state, axis=1)
+        order = ball[np.argsort(dist, kind="stable")]
+        _, first = np.unique(self._owner[order], return_index=True)
+        return (self._X[order[first]].mean(0) - state)[:2]
 
     @property
     def portable(self) -> bool:
@@ -79,12 +96,12 @@ class GroupPolicy:
         s = self.framing.states(np.asarray(hand, float)[None], obj, start)
         v = self.regressor.predict(s)[0]
         if self.return_to_data:
-            dist, idx = self._tree.query(s[0], k=self.spring_neighbors)
-            d = float(dist[0])
-            nearest = (self._X[idx[0]] - s[0])[:2]
+            dist, idx = self._tree.query(s[0])
+            d = float(dist)
+            nearest = (self._X[idx] - s[0])[:2]
             # Spring towards the middle of the nearby demonstrations, across the
             # direction of motion only (along it, ILO-GMR alone sets the pace).
-            centre = (self._X[idx].mean(0) - s[0])[:2]
+            centre = self._centre(s[0], d)
             speed = np.linalg.norm(v)
             if speed > 1e-9:
                 t = v / speed
