@@ -4,6 +4,7 @@ and whose contexts differ."""
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ from gavagai.learning.context_regroup import (
     cross_neighbours,
     end_separation,
     mixing,
+    off_path,
     own_trigger,
     shared_trigger,
     two_means,
@@ -164,6 +166,9 @@ def test_a_group_that_ends_in_two_places_with_two_triggers_is_split():
     m = _regroup(x, np.zeros(12, int), ends)
     np.testing.assert_array_equal(m.labels_, np.repeat([0, 1], 6))
     assert m.split_ == [(0, 6, 6)] and m.joined_ == []
+    paths = [np.vstack([np.zeros(2), e]) for e in ends]  # straight from the object
+    m = ContextRegrouping().fit(x, np.zeros(12, int), [0], [True], CHANNELS, [ends], [paths])
+    assert m.split_ == [(0, 6, 6)]
 
 
 def test_one_trigger_or_one_place_or_small_parts_split_nothing():
@@ -250,6 +255,48 @@ def test_a_split_needs_a_part_with_a_trigger_of_its_own(others_x, split):
     assert (m.split_ == [(0, 8, 8)]) is split
 
 
+def _square_outline() -> np.ndarray:
+    """A unit square from (0, 0), counter-clockwise, 40 points a side."""
+    c = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], float)
+    return np.concatenate([np.linspace(a, b, 40) for a, b in itertools.pairwise(c)])
+
+
+def _line(length: float, n: int = 50) -> np.ndarray:
+    return np.column_stack([np.zeros(n), np.linspace(0.0, length, n)])
+
+
+def test_off_path_closed_form():
+    """Pushes of 0.85 and 0.31 along one heading: the long one ends 0.54 beyond the
+    short one's path, the short one on the long one's: ratio 0.54 / 0.54 = 1. A
+    square entered at one of two corners ends at that corner, on the other's path."""
+    paths = [_line(0.85)] * 3 + [_line(0.31)] * 3
+    ends = np.array([p[-1] for p in paths])
+    second = np.repeat([False, True], 3)
+    assert off_path(ends, paths, second) == pytest.approx(1.0)
+    outline = _square_outline()
+    from_a, from_b = outline, np.roll(outline, 80, axis=0)  # entered at (0, 0) or (1, 1)
+    paths = [from_a] * 3 + [from_b] * 3
+    ends = np.array([p[-1] for p in paths])
+    assert off_path(ends, paths, second) < 0.05
+
+
+def test_a_figure_that_ends_where_it_was_entered_is_not_split_by_its_entry():
+    """Two parts whose ends are two corners of one square and whose trigger channel
+    tells them apart: with their paths, no split (each ends on the other's figure);
+    with the ends alone, as before, a split."""
+    rng = np.random.default_rng(11)
+    outline = _square_outline()
+    paths = [np.roll(outline, 80 * (i >= 6), axis=0) + rng.normal(0, 0.005, outline.shape)
+             for i in range(12)]  # fmt: skip
+    ends = np.array([p[-1] for p in paths])
+    x = np.vstack([_contexts(rng, 6, 0), _contexts(rng, 6, 1)])
+    labels = np.zeros(12, int)
+    with_paths = ContextRegrouping().fit(x, labels, [0], [False], CHANNELS, [ends], [paths])
+    assert with_paths.split_ == [] and with_paths.n_groups_ == 1
+    ends_only = ContextRegrouping().fit(x, labels, [0], [False], CHANNELS, [ends])
+    assert ends_only.split_ == [(0, 6, 6)]
+
+
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), True, "0.5"])
 def test_bad_min_mixing_is_refused_when_the_learner_is_built(bad):
     with pytest.raises(ValueError, match="min_mixing"):
@@ -317,6 +364,26 @@ def test_a_push_split_by_its_approach_side_is_joined_end_to_end():
         "6-push"
     }
     assert on.regroup_.joined_ and on.regroup_.split_ == []
+
+
+@pytest.mark.slow
+def test_a_square_entered_at_one_of_two_corners_stays_whole_end_to_end():
+    """exp1, seed 1, 40 demonstrations per task: task d (a small square at the object,
+    two laps) ends at the corner it was entered at, one of two as the object lies
+    from the hand start; its object box tells the two parts apart and is set apart
+    from the other tasks' objects. Each part ends on the other part's square."""
+    import dataclasses
+
+    from gavagai.experiment import collect, gesture_prototype_episode, learn, speech_episode
+    from gavagai.teacher.spec import load_spec
+
+    spec = dataclasses.replace(load_spec(EXPERIMENTS / "exp1.toml"), seed=1, demos_per_task=40)
+    data = collect(spec)
+    args = (spec, data.demos, data.tests, "default", speech_episode(spec))
+    learner = learn(*args, gesture_prototype_episode(spec)).learner
+    d = np.array([ep.task == "d" for ep in data.demos])
+    assert len(set(learner.labels_[d])) == 1 and learner.labels_[d][0] >= 0
+    assert learner.regroup_.split_ == []
 
 
 @pytest.mark.slow

@@ -36,8 +36,10 @@ the right of the object, as the object lies left or right of the hand start.
 * a group is split in two when its members' movements end in two clearly separate
   places (two-means of the end points in the group's framing, the distance
   between the two means at least ``end_separation`` times the larger RMS spread
-  of a part, both parts of ``min_part`` or more) *and* one part has a trigger of
-  its own; the parts are examined again;
+  of a part, both parts of ``min_part`` or more), one part's movements end off
+  the other part's paths (:func:`off_path`; a figure entered at one of two
+  corners ends on the figure the other part draws) *and* one part has a trigger
+  of its own; the parts are examined again;
 * two groups of one framing and one contact are joined when some channel in
   which they mix sets the two of them apart from all other groups (the trigger
   they share and no other task has, :func:`shared_trigger`) and neither has a
@@ -53,6 +55,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 from gavagai.errors import bad_argument
@@ -64,6 +67,7 @@ __all__ = [
     "cross_neighbours",
     "end_separation",
     "mixing",
+    "off_path",
     "own_trigger",
     "shared_trigger",
     "two_means",
@@ -175,6 +179,33 @@ def end_separation(ends: np.ndarray, second: np.ndarray) -> float:
     return gap / max(_rms(a), _rms(b), 1e-12 * (gap + 1e-300))
 
 
+#: A split needs one part's movements to end off the other part's paths: the median
+#: distance from its end points to the other part's states over the distance between
+#: the parts' mean ends (:func:`off_path`) above this. A figure entered at one of two
+#: corners ends at that corner, which the other part's figure passes through
+#: (ratio about 0.01); of two pushes along one heading, the longer ends beyond the
+#: shorter (about 1). Development seeds 0-79: the 13 candidate splits (two places and
+#: parts of three or more) gave 0.012 and 0.022, or 0.87-1.0; exp1's small square at
+#: 40 demonstrations per task, split by its entry corner, 0.010.
+OFF_PATH = 0.5
+
+
+def off_path(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) -> float:
+    """How far one part's movements end from the other part's paths.
+
+    ``ends`` (m, d) and ``paths`` (m arrays (T_i, d)) of a group's members,
+    ``second`` the mask of one part. The larger, over the two parts, of the median
+    distance from a part's end points to the nearest state of the other part,
+    over the distance between the two parts' mean end points.
+    """
+    gap = float(np.linalg.norm(ends[~second].mean(0) - ends[second].mean(0)))
+    worst = 0.0
+    for part, other in ((~second, second), (second, ~second)):
+        tree = cKDTree(np.concatenate([paths[i] for i in np.flatnonzero(other)]))
+        worst = max(worst, float(np.median(tree.query(ends[part])[0])))
+    return worst / max(gap, 1e-12 * (worst + 1e-300))
+
+
 class ContextRegrouping:
     """Split groups whose movements end in two places and whose contexts differ, then
     join groups whose contexts mix (module docstring).
@@ -244,12 +275,16 @@ class ContextRegrouping:
         contact: Sequence[bool],
         channels: Sequence[slice] | None = None,
         ends: Sequence[np.ndarray] | None = None,
+        paths: Sequence[Sequence[np.ndarray]] | None = None,
     ) -> ContextRegrouping:
         """Regroup ``labels`` (``framings[g]``, ``contact[g]`` per group).
 
         ``channels``: the column blocks of ``contexts`` (None: one block).
         ``ends`` (optional): per framing, each demonstration's last state (N, d_f);
         without it nothing is split.
+        ``paths`` (optional): per framing, each demonstration's states (N arrays
+        (T_i, d_f)); with them a split also needs one part to end off the other
+        part's paths (:data:`OFF_PATH`).
         """
         self.check_params()
         labels = np.asarray(labels, int).copy()
@@ -261,20 +296,25 @@ class ContextRegrouping:
             x = np.asarray(contexts, float)
             blocks = [_standardised(x[keep][:, c]) for c in (channels or [slice(None)])]
             if ends is not None:
-                self._split(blocks, labels, framings, contact, ends)
+                self._split(blocks, labels, framings, contact, ends, paths)
             pieces = self._join(blocks, labels[keep], framings, contact)
         else:
             pieces = [[g] for g in range(len(framings))]
         self._finish(labels, pieces, framings)
         return self
 
-    def _split(self, blocks, labels, framings, contact, ends) -> None:
+    def _split(self, blocks, labels, framings, contact, ends, paths) -> None:
         """Split groups in place (``labels`` and the per-group lists grow)."""
         keep = np.flatnonzero(labels >= 0)
         g = 0
         while g < len(framings):
             members = np.flatnonzero(labels == g)
             second = self._two_places(members, ends[framings[g]])
+            if second is not None and paths is not None:
+                e = np.asarray(ends[framings[g]], float)[members]
+                own_paths = [np.asarray(paths[framings[g]][i], float) for i in members]
+                if off_path(e, own_paths, second) <= OFF_PATH:
+                    second = None  # one figure, entered at one of two places
             if second is None:
                 g += 1
                 continue

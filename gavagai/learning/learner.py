@@ -191,7 +191,7 @@ class Learner:
         contact = _group_contact(labels, demos)
         ends = [np.array([s[-1] for s in states_f]) for states_f in states]
         self.regroup_ = copy.deepcopy(self.regroup).fit(
-            contexts, labels, framings, contact, channels, ends
+            contexts, labels, framings, contact, channels, ends, states
         )
         return self.regroup_.labels_, self.regroup_.framings_
 
