@@ -14,6 +14,7 @@ from gavagai.learning.context_regroup import (
     ContextRegrouping,
     _standardised,
     cross_neighbours,
+    end_gap,
     end_separation,
     mixing,
     off_path,
@@ -295,6 +296,37 @@ def test_a_figure_that_ends_where_it_was_entered_is_not_split_by_its_entry():
     assert with_paths.split_ == [] and with_paths.n_groups_ == 1
     ends_only = ContextRegrouping().fit(x, labels, [0], [False], CHANNELS, [ends])
     assert ends_only.split_ == [(0, 6, 6)]
+
+
+def test_end_gap_closed_form():
+    """Pushes of 0.85 and 0.31 along one heading: mean ends 0.54 apart, path lengths
+    0.85 (three) and 0.31 (three): median 0.58."""
+    paths = [_line(0.85)] * 3 + [_line(0.31)] * 3
+    ends = np.array([p[-1] for p in paths])
+    second = np.repeat([False, True], 3)
+    assert end_gap(ends, paths, second) == pytest.approx(0.54 / 0.58)
+
+
+def test_a_reach_whose_ends_differ_by_noise_alone_is_not_split():
+    """Every reach ends on its target within 0.1 mm: two-means still finds two
+    "places" far apart in units of their tiny spread, and the parts' contexts
+    differ (two triggers, as a chance split of one task's demonstrations can
+    look). Over a path of 2 m the gap is nothing: no split. Scaled up to 20 cm
+    apart, the same ends are split."""
+    rng = np.random.default_rng(12)
+    target = np.array([-1.8, 2.0])
+    origin = target + np.array([2.0, 0.0])  # each path a 2 m reach
+    ends = target + np.vstack([rng.normal(0, 1e-5, (6, 2)), rng.normal(1e-4, 1e-5, (6, 2))])
+    paths = [np.linspace(origin, e, 60) for e in ends]
+    x = np.vstack([_contexts(rng, 6, 0), _contexts(rng, 6, 1)])
+    labels = np.zeros(12, int)
+    assert end_separation(ends, two_means(ends)) > 8
+    m = ContextRegrouping().fit(x, labels, [0], [False], CHANNELS, [ends], [paths])
+    assert m.split_ == [] and m.n_groups_ == 1
+    far = target + (ends - target) * 2000  # the same two clusters, 0.2 m apart
+    paths = [np.linspace(origin, e, 60) for e in far]
+    m = ContextRegrouping().fit(x, labels, [0], [False], CHANNELS, [far], [paths])
+    assert m.split_ == [(0, 6, 6)]
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), True, "0.5"])

@@ -36,10 +36,11 @@ the right of the object, as the object lies left or right of the hand start.
 * a group is split in two when its members' movements end in two clearly separate
   places (two-means of the end points in the group's framing, the distance
   between the two means at least ``end_separation`` times the larger RMS spread
-  of a part, both parts of ``min_part`` or more), one part's movements end off
-  the other part's paths (:func:`off_path`; a figure entered at one of two
-  corners ends on the figure the other part draws) *and* one part has a trigger
-  of its own; the parts are examined again;
+  of a part, both parts of ``min_part`` or more) that lie apart on the scale of
+  the movements (:func:`end_gap`), one part's movements end off the other part's
+  paths (:func:`off_path`; a figure entered at one of two corners ends on the
+  figure the other part draws) *and* one part has a trigger of its own; the
+  parts are examined again;
 * two groups of one framing and one contact are joined when some channel in
   which they mix sets the two of them apart from all other groups (the trigger
   they share and no other task has, :func:`shared_trigger`) and neither has a
@@ -65,6 +66,7 @@ __all__ = [
     "ContextRegrouping",
     "channel_mixing",
     "cross_neighbours",
+    "end_gap",
     "end_separation",
     "mixing",
     "off_path",
@@ -190,6 +192,28 @@ def end_separation(ends: np.ndarray, second: np.ndarray) -> float:
 OFF_PATH = 0.5
 
 
+#: A split needs the two parts' mean end points at least this fraction of the
+#: group's median path length apart (:func:`end_gap`): the ratio of
+#: ``end_separation`` is scale-free, and so it finds "two places" in a reach whose
+#: every end lies on its target within a tenth of a millimetre. Development seeds
+#: 0-79: the true splits gave 0.064-0.51, the reach of seed 43 0.00001; LASA
+#: shapes drawn along two routes 0.02-0.044 (their parts have no trigger of
+#: their own, which stops them).
+MIN_END_GAP = 0.01
+
+
+def end_gap(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) -> float:
+    """Distance between the two parts' mean end points over the median path length.
+
+    ``ends`` (m, d) and ``paths`` (m arrays (T_i, d)) of a group's members, ``second``
+    the mask of one part; a path's length is summed over its first two coordinates
+    (the hand's position in the framing).
+    """
+    gap = float(np.linalg.norm(ends[~second].mean(0) - ends[second].mean(0)))
+    lengths = [np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1).sum() for p in paths]
+    return gap / max(float(np.median(lengths)), 1e-12 * (gap + 1e-300))
+
+
 def off_path(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) -> float:
     """How far one part's movements end from the other part's paths.
 
@@ -224,8 +248,12 @@ class ContextRegrouping:
     end_separation : float
         A split needs the two parts' mean end points this many times the larger
         RMS spread of a part apart. Two-means of one compact cloud gives about
-        1.5-3; on the same seeds 8 split 9 groups that held two tasks and no
-        task; 6 also split 3 true tasks and 12 missed 4 of the 9.
+        1.5-3. 5: on the same seeds, with :func:`off_path`, :func:`end_gap` and
+        the trigger of one's own in place, every candidate at 5 or more was two
+        tasks (12 splits, lowest 5.11); from 3 to 5, 7 of 9 were one task (up to
+        4.62). Before those guards existed 8 was chosen (6 then split 3 true
+        tasks); docs/learners.md, "Splitting pushes that stop at different
+        distances".
     min_part : int
         Both parts of a split have at least this many members: the mixing of two
         parts of two is 0 by chance too often (development seeds: three true tasks
@@ -246,7 +274,7 @@ class ContextRegrouping:
     """
 
     def __init__(
-        self, min_mixing: float = 0.5, end_separation: float = 8.0, min_part: int = 3
+        self, min_mixing: float = 0.5, end_separation: float = 5.0, min_part: int = 3
     ) -> None:
         self.min_mixing = min_mixing
         self.end_separation = end_separation
@@ -315,6 +343,8 @@ class ContextRegrouping:
                 own_paths = [np.asarray(paths[framings[g]][i], float) for i in members]
                 if off_path(e, own_paths, second) <= OFF_PATH:
                     second = None  # one figure, entered at one of two places
+                elif end_gap(e, own_paths, second) < MIN_END_GAP:
+                    second = None  # one place, within the body's precision
             if second is None:
                 g += 1
                 continue

@@ -152,7 +152,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     cohesion_min_part: int = 5,
     regroup: bool = True,
     min_mixing: float = 0.5,
-    end_separation: float = 8.0,
+    end_separation: float = 5.0,
     split_min_part: int = 3,
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
