@@ -35,24 +35,27 @@ WORDS = {"circle": "flower", "square": "point"}
 
 
 def spoken_wav(folder, word: str):
-    """What the fake microphone plays: a short pause, the word, a longer pause."""
+    """What the fake microphone plays: a pause, the word, a longer pause. The file
+    starts when the page opens the microphone and the recording when its audio
+    graph runs; the lead pause covers the delay between them on a loaded machine."""
     sr = speech.SAMPLE_RATE
     wave = speech.synthesize(word)
-    pad = np.zeros(int(0.3 * sr), np.float32)
-    wav = np.concatenate([pad, wave, pad, pad, pad, pad])
+    pad = np.zeros(int(0.2 * sr), np.float32)
+    wav = np.concatenate([pad, pad, pad, wave, *[pad] * 6])
     path = folder / f"{word}.wav"
     sf.write(path, np.round(wav * 32767).astype(np.int16), sr, subtype="PCM_16")
     return path
 
 
-async def record(page) -> dict:
+async def record_once(page) -> dict:
     """Press Record, let the word be said, press Stop; the upload's answer."""
     await page.check("#speech-recording")
+    await page.evaluate("() => { document.getElementById('record-status').textContent = ''; }")
     await page.click("#record")
     await page.wait_for_function(
         "() => document.getElementById('record-status').textContent === 'recording...'"
     )
-    await asyncio.sleep(1.2)
+    await asyncio.sleep(1.6)
     await page.click("#record")
     await page.wait_for_function(
         "() => document.getElementById('record-status').textContent.startsWith('recorded')"
@@ -60,6 +63,20 @@ async def record(page) -> dict:
         timeout=30_000,
     )
     return await state(page, "recording")
+
+
+async def record(page, tries: int = 3) -> dict:
+    """Record until the word is whole, as a teacher the page warns would. Under
+    load the page's audio graph once started 0.35 s or more into the fake file's
+    word, and that clipped "flower" was nearer "point" (the circle selected the
+    square's group, once in a full CI run); the page now says so, and the
+    warning is what this checks."""
+    for _ in range(tries):
+        rec = await record_once(page)
+        if not rec["cut_off"]:
+            return rec
+        assert "cut off" in await page.inner_text("#status")
+    raise AssertionError(f"the word was cut off {tries} times: {rec}")
 
 
 async def teach_words(p, server, tmp_path, out: dict) -> None:
@@ -121,7 +138,8 @@ def lesson(tmp_path_factory):
 
 def test_recordings_reach_the_server_as_wav_and_hold_the_word(lesson):
     for rec in lesson["recordings"]:
-        assert rec["sample_rate"] >= 8000 and 1.0 <= rec["duration_s"] <= 1.6
+        assert rec["sample_rate"] >= 8000 and 1.5 <= rec["duration_s"] <= 2.1
+        assert rec["cut_off"] == []
         assert rec["rms"] > 0.01  # the word, not silence
 
 

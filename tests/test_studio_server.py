@@ -456,3 +456,20 @@ def test_a_blank_label_is_no_label(tmp_path):
     t, xy = circle_path(START, OBJECT, laps=0.5)
     rec = Studio(tmp_path / "lesson").add_demo(path_body(t, xy, label="   "))["record"]
     assert rec["task"] == "silent"  # the default, not an empty task name
+
+
+def test_a_word_cut_off_at_either_end_is_told_apart_from_a_whole_one():
+    from gavagai.studio.teach import cut_off
+    from gavagai.teacher import speech
+
+    sr = speech.SAMPLE_RATE
+    word = speech.synthesize("flower")
+    pause = np.zeros(int(0.3 * sr), np.float32)
+    whole = np.concatenate([pause, word, pause])
+    late = int(len(pause) + 0.15 * sr)  # Record pressed 0.15 s into the word
+    assert cut_off(whole, sr) == []
+    assert cut_off(0.01 * whole, sr) == []  # quietly said is still whole
+    assert cut_off(whole[late:], sr) == ["start"]
+    assert cut_off(whole[: len(pause) + len(word) // 2], sr) == ["end"]
+    assert cut_off(word[len(word) // 4 : -len(word) // 4], sr) == ["start", "end"]
+    assert cut_off(np.zeros(sr, np.float32), sr) == []  # silence: nothing cut

@@ -122,7 +122,27 @@ def read_wav_upload(data: bytes) -> tuple[np.ndarray, dict]:
         wave = librosa.resample(wave, orig_sr=sr, target_sr=speech.SAMPLE_RATE)
     wave = (np.round(np.clip(wave, -1, 1) * 32767) / 32767).astype(np.float32)
     rms = float(np.sqrt(np.mean(wave.astype(float) ** 2)))
-    return wave, {"duration_s": round(seconds, 3), "sample_rate": sr, "rms": round(rms, 5)}
+    info = {"duration_s": round(seconds, 3), "sample_rate": sr, "rms": round(rms, 5)}
+    return wave, {**info, "cut_off": cut_off(wave, speech.SAMPLE_RATE)}
+
+
+def cut_off(wave: np.ndarray, sr: int, frame_s: float = 0.02, level: float = 0.1) -> list[str]:
+    """The ends of a recording where sound is still loud: the word was cut off.
+
+    A word pressed Record on late, or stopped early, starts or ends at a tenth or
+    more of its loudest 20 ms frame; one said between pauses starts and ends near
+    silence. The DTW of a clipped word can lie nearer another word than its own
+    (a "flower" that lost its first 0.35 s of 0.42 s was nearer "point"), so the
+    page asks for it again. Relative to the loudest frame, so the room's level and
+    the microphone's gain do not matter.
+    """
+    n = int(frame_s * sr)
+    frames = wave[: len(wave) // n * n].astype(float).reshape(-1, n)
+    loud = np.sqrt(np.mean(frames**2, axis=1))
+    if len(loud) < 3 or loud.max() <= 0:
+        return []
+    hot = loud >= level * loud.max()
+    return [end for end, i in (("start", 0), ("end", -1)) if hot[i]]
 
 
 @dataclass

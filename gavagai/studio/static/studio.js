@@ -461,6 +461,8 @@ async function stopRecording() {
     S.recording = await api("POST", "/api/recordings", wav, "audio/wav");
     $("speech-recording").checked = true;
     $("record-status").textContent = `recorded ${S.recording.duration_s.toFixed(2)} s at ${S.recording.sample_rate} Hz`;
+    if (S.recording.cut_off.length)
+      status(`The word seems cut off at its ${S.recording.cut_off.join(" and ")}: record it again, with a pause before and after.`, "warn");
   } catch (err) {
     S.recording = null;
     $("record-status").textContent = "no recording";
