@@ -109,7 +109,20 @@ class Learner:
         Splits a group whose movements end in two places and whose contexts
         differ, and joins groups of one framing whose contexts no channel tells
         apart (:mod:`gavagai.learning.context_regroup`); None: off.
+    adopt : bool
+        A demonstration the grouping left out joins the group that its context
+        selects when its movement is also most like that group's (highest mean
+        pair similarity, each group in its framing) and it moved the object as
+        the group does. Needs a grouping with ``weights_``
+        (:class:`DefaultGrouping`). Development seeds 0-79: of 17 demonstrations
+        left out, the two agreed for 10 and named the true task each time; the
+        7 where they disagreed stay out (docs/learners.md, "Adoption").
     random_state : int or None
+
+    Attributes
+    ----------
+    adopted_ : ndarray of int
+        The demonstrations ``adopt`` gave a group (empty when off).
     """
 
     def __init__(  # noqa: PLR0913 (one parameter per part, scikit-learn style)
@@ -122,6 +135,7 @@ class Learner:
         goals: bool = True,
         contact: bool = True,
         regroup: ContextRegrouping | None = None,
+        adopt: bool = False,
         random_state=None,
     ) -> None:
         self.framings = tuple(framings)
@@ -132,6 +146,7 @@ class Learner:
         self.goals = goals
         self.contact = contact
         self.regroup = regroup
+        self.adopt = adopt
         self.random_state = random_state
 
     # -- learning -----------------------------------------------------------
@@ -171,6 +186,7 @@ class Learner:
         self.delta_ = (self.similarity or Similarity())(states, vels)
         self.grouping_ = self._fit_grouping(states, vels, demos)
         labels, framings = self._regroup(contexts, states, demos, channels)
+        labels = self._adopt(contexts, labels, framings, demos)
         self.labels_ = np.asarray(labels)
         self.n_groups_ = len(framings)
         self.group_framings_ = [self.framings[int(i)] for i in framings]
@@ -194,6 +210,30 @@ class Learner:
             contexts, labels, framings, contact, channels, ends, states
         )
         return self.regroup_.labels_, self.regroup_.framings_
+
+    def _adopt(self, contexts, labels, framings, demos) -> np.ndarray:
+        """Labels with the left-out demonstrations that ``adopt`` places (class docstring)."""
+        labels = np.asarray(labels, int).copy()
+        lone = np.flatnonzero(labels < 0)
+        self.adopted_ = np.zeros(0, int)
+        if not self.adopt or not len(lone) or labels.max() < 0:
+            return labels
+        weights = getattr(self.grouping_, "weights_", None)
+        if weights is None:
+            raise ValueError("adopt needs a grouping with weights_ (DefaultGrouping)")
+        selector = copy.deepcopy(self.selector) if self.selector is not None else None
+        chosen = (selector or DiscriminantSelector()).fit(contexts, labels).predict(contexts[lone])
+        members = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
+        moved, contact = _moved(demos), _group_contact(labels, demos)
+        taken = []
+        for i, g in zip(lone, chosen, strict=True):
+            like = [weights[framings[h]][i, m].mean() for h, m in enumerate(members)]
+            if int(np.argmax(like)) == g and moved[i] == contact[g]:
+                taken.append((i, g))
+        for i, g in taken:  # after the loop: every decision sees the same groups
+            labels[i] = g
+        self.adopted_ = np.array([i for i, _ in taken], int)
+        return labels
 
     def _fit_grouping(self, states, vels, demos):
         grouping = self._grouping()
