@@ -4,8 +4,8 @@ The default learner differs from the paper's in seven parts (``docs/learners.md`
 perception (prototypes and widths from the demonstrations' own sounds and
 gestures), the similarity's symmetrisation (max instead of min) and its gap
 (``max_gap``), the grouping (agglomerative with a gap test instead of Algorithm 1;
-it alone can see goals and contact and keep cohesive parts apart, three more
-changes), the regrouping by the context (split and join groups by their contexts
+it alone can see goals and contact, keep cohesive parts apart and adopt a
+left-out demonstration, four more changes), the regrouping by the context (split and join groups by their contexts
 and end points; it works on any grouping's groups), the selector (shrinkage
 discriminant instead of per-dimension Gaussians) and the policy recipe.
 Each change is applied alone to the paper learner (``paper+X``) and removed alone
@@ -67,12 +67,14 @@ PAPER = {
     "contact": False,
     "cohesion": False,
     "regroup": False,
+    "adopt": False,
     "selector": False,
     "policy": False,
 }
 DEFAULT = dict.fromkeys(PAPER, True)
-#: Changes that exist only inside the default grouping (applied with it).
-INSIDE_GROUPING = ("goals", "contact", "cohesion")
+#: Changes that exist only with the default grouping (applied with it; adoption
+#: needs its pair similarities).
+INSIDE_GROUPING = ("goals", "contact", "cohesion", "adopt")
 
 
 def configurations() -> dict[str, dict[str, bool]]:
@@ -115,6 +117,7 @@ def build(parts: dict[str, bool]):
             goals=parts["goals"],
             contact=parts["contact"],
             regroup=ContextRegrouping() if parts["regroup"] else None,
+            adopt=parts["adopt"] and parts["grouping"],
             random_state=random_state,
         )
 
