@@ -5,8 +5,9 @@ perception (prototypes and widths from the demonstrations' own sounds and
 gestures), the similarity's symmetrisation (max instead of min) and its gap
 (``max_gap``), the grouping (agglomerative with a gap test instead of Algorithm 1;
 it alone can see goals and contact, keep cohesive parts apart and adopt a
-left-out demonstration, four more changes), the regrouping by the context (split and join groups by their contexts
-and end points; it works on any grouping's groups), the selector (shrinkage
+left-out demonstration, four more changes), the regrouping by the context
+(split and join groups by their contexts and end points; it works on any
+grouping's groups), the selector (shrinkage
 discriminant instead of per-dimension Gaussians) and the policy recipe.
 Each change is applied alone to the paper learner (``paper+X``) and removed alone
 from the default (``default-X``); every configuration learns from the same
