@@ -59,3 +59,13 @@ def test_the_default_learner_adopts_and_the_paper_learner_does_not():
     assert make_learner("default", ("robot",), 0).adopt
     assert not make_learner("paper", ("robot",), 0).adopt
     assert not make_learner("default", ("robot",), 0, adopt=False).adopt
+
+
+def test_with_one_group_nothing_is_adopted():
+    """One group: the selector and the movement can only name it, which says nothing
+    (the studio's two circles and a square: the square stays out)."""
+    contexts, labels, _, demos, w = _case()
+    labels = np.where(labels == 1, 0, -1)
+    learner = Learner(("robot", "object"), adopt=True)
+    learner.grouping_ = SimpleNamespace(weights_=w)
+    np.testing.assert_array_equal(learner._adopt(contexts, labels, [1], demos), labels)

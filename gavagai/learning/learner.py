@@ -113,7 +113,8 @@ class Learner:
         A demonstration the grouping left out joins the group that its context
         selects when its movement is also most like that group's (highest mean
         pair similarity, each group in its framing) and it moved the object as
-        the group does. Needs a grouping with ``weights_``
+        the group does; only among two or more groups, since with one the
+        two answers agree whatever they are. Needs a grouping with ``weights_``
         (:class:`DefaultGrouping`). Development seeds 0-79: of 17 demonstrations
         left out, the two agreed for 10 and named the true task each time; the
         7 where they disagreed stay out (docs/learners.md, "Adoption").
@@ -216,8 +217,8 @@ class Learner:
         labels = np.asarray(labels, int).copy()
         lone = np.flatnonzero(labels < 0)
         self.adopted_ = np.zeros(0, int)
-        if not self.adopt or not len(lone) or labels.max() < 0:
-            return labels
+        if not self.adopt or not len(lone) or labels.max() < 1:
+            return labels  # with one group, neither the context nor the movement chooses
         weights = getattr(self.grouping_, "weights_", None)
         if weights is None:
             raise ValueError("adopt needs a grouping with weights_ (DefaultGrouping)")
