@@ -66,11 +66,11 @@ async def record_once(page) -> dict:
 
 
 async def record(page, tries: int = 3) -> dict:
-    """Record until the word is whole, as a teacher the page warns would. Under
-    load the page's audio graph once started 0.35 s or more into the fake file's
-    word, and that clipped "flower" was nearer "point" (the circle selected the
-    square's group, once in a full CI run); the page now says so, and the
-    warning is what this checks."""
+    """Record until the word is whole, as a teacher the page warns would. Once in
+    a full CI run the circle selected the square's group; the likely cause is a
+    late start of the page's audio graph under load: a "flower" recorded from
+    0.35 s into the fake file's word lies nearer "point". The page now says when
+    a word is cut off, and the warning is what this checks."""
     for _ in range(tries):
         rec = await record_once(page)
         if not rec["cut_off"]:

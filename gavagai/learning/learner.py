@@ -194,8 +194,7 @@ class Learner:
         self.memberships_ = getattr(self.grouping_, "memberships_", None)
         if self.n_groups_ == 0:
             raise NoGroupFound("the grouping found no group of similar demonstrations")
-        selector = copy.deepcopy(self.selector) if self.selector is not None else None
-        self.selector_ = (selector or DiscriminantSelector()).fit(contexts, self.labels_)
+        self.selector_ = self._new_selector().fit(contexts, self.labels_)
         self._fit_policies(demos, states, vels)
         return self
 
@@ -212,6 +211,10 @@ class Learner:
         )
         return self.regroup_.labels_, self.regroup_.framings_
 
+    def _new_selector(self):
+        """A fresh copy of ``selector`` (None: :class:`DiscriminantSelector`)."""
+        return copy.deepcopy(self.selector) if self.selector is not None else DiscriminantSelector()
+
     def _adopt(self, contexts, labels, framings, demos) -> np.ndarray:
         """Labels with the left-out demonstrations that ``adopt`` places (class docstring)."""
         labels = np.asarray(labels, int).copy()
@@ -222,8 +225,7 @@ class Learner:
         weights = getattr(self.grouping_, "weights_", None)
         if weights is None:
             raise ValueError("adopt needs a grouping with weights_ (DefaultGrouping)")
-        selector = copy.deepcopy(self.selector) if self.selector is not None else None
-        chosen = (selector or DiscriminantSelector()).fit(contexts, labels).predict(contexts[lone])
+        chosen = self._new_selector().fit(contexts, labels).predict(contexts[lone])
         members = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
         moved, contact = _moved(demos), _group_contact(labels, demos)
         taken = []

@@ -122,8 +122,12 @@ def read_wav_upload(data: bytes) -> tuple[np.ndarray, dict]:
         wave = librosa.resample(wave, orig_sr=sr, target_sr=speech.SAMPLE_RATE)
     wave = (np.round(np.clip(wave, -1, 1) * 32767) / 32767).astype(np.float32)
     rms = float(np.sqrt(np.mean(wave.astype(float) ** 2)))
-    info = {"duration_s": round(seconds, 3), "sample_rate": sr, "rms": round(rms, 5)}
-    return wave, {**info, "cut_off": cut_off(wave, speech.SAMPLE_RATE)}
+    return wave, {
+        "duration_s": round(seconds, 3),
+        "sample_rate": sr,
+        "rms": round(rms, 5),
+        "cut_off": cut_off(wave, speech.SAMPLE_RATE),
+    }
 
 
 def cut_off(wave: np.ndarray, sr: int, frame_s: float = 0.02, level: float = 0.1) -> list[str]:
