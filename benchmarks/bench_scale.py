@@ -21,8 +21,10 @@ tensor); ``bench="reference"`` the same for today's implementations
 (:func:`similarity_tensor_reference`, ``PaperGrouping(implementation="reference")``)
 at N <= 200 with ``speedup`` and ``max_abs_diff`` against the new ones;
 ``bench="growth"`` the exponent ``b`` of ``cpu_seconds ~ N^b`` fitted on the three
-largest N; ``bench="memory"`` the float64 tensor at N = 5000 (``8 F N^2`` bytes) and
-the similarity's tracemalloc peak extrapolated there (fitted as ``c1 N + c2 N^2``);
+largest N; ``bench="memory"`` the tensor at N = 5000 in float64 (``8 F N^2`` bytes)
+and in float32 (``4 F N^2``, as the default learner stores it) and the similarity's
+tracemalloc peak extrapolated there (fitted as ``c1 N + c2 N^2``; the grouping's
+peak at N = 5000 is measured by ``benchmarks/bench_memory.py``);
 ``bench="rss"`` the process's peak resident memory.
 
 ``--run`` measures instead a whole ``gavagai run`` without video, both learners,
@@ -196,6 +198,7 @@ def growth(rows: list, n_framings: int) -> None:
             "what": "similarity at N = 5000",
             "F": n_framings,
             "tensor_gib": round(8 * n_framings * 5000**2 / 2**30, 3),
+            "tensor_gib_float32": round(4 * n_framings * 5000**2 / 2**30, 3),
             "peak_gib_fitted": round(float(coef @ [5000, 5000**2]) / 2**10, 3),
             "fitted_on_N": [int(n) for n in ns],
         }

@@ -35,10 +35,15 @@ def _case():
     return contexts, labels, [0, 1, 0], demos, w
 
 
+def _grouping(w: np.ndarray) -> SimpleNamespace:
+    """A fitted grouping as adoption reads it: blocks of the pair similarities."""
+    return SimpleNamespace(pair_weights_=SimpleNamespace(block=lambda f, r, c: w[f][np.ix_(r, c)]))
+
+
 def test_only_a_demonstration_whose_context_and_movement_agree_is_adopted():
     contexts, labels, framings, demos, w = _case()
     learner = Learner(("robot", "object"), adopt=True)
-    learner.grouping_ = SimpleNamespace(weights_=w)
+    learner.grouping_ = _grouping(w)
     out = learner._adopt(contexts, labels, framings, demos)
     np.testing.assert_array_equal(out[:12], labels[:12])
     assert out[12:].tolist() == [1, -1, -1, -1]
@@ -48,10 +53,10 @@ def test_only_a_demonstration_whose_context_and_movement_agree_is_adopted():
 def test_adoption_is_off_by_default_and_needs_the_weights():
     contexts, labels, framings, demos, w = _case()
     learner = Learner(("robot", "object"))
-    learner.grouping_ = SimpleNamespace(weights_=w)
+    learner.grouping_ = _grouping(w)
     np.testing.assert_array_equal(learner._adopt(contexts, labels, framings, demos), labels)
     learner.adopt, learner.grouping_ = True, SimpleNamespace()
-    with pytest.raises(ValueError, match="weights_"):
+    with pytest.raises(ValueError, match="pair_weights_"):
         learner._adopt(contexts, labels, framings, demos)
 
 
@@ -67,5 +72,5 @@ def test_with_one_group_nothing_is_adopted():
     contexts, labels, _, demos, w = _case()
     labels = np.where(labels == 1, 0, -1)
     learner = Learner(("robot", "object"), adopt=True)
-    learner.grouping_ = SimpleNamespace(weights_=w)
+    learner.grouping_ = _grouping(w)
     np.testing.assert_array_equal(learner._adopt(contexts, labels, [1], demos), labels)

@@ -480,8 +480,9 @@ def _agglomerate_full(grouping: DefaultGrouping, w: np.ndarray) -> list[np.ndarr
             break
         a, b = divmod(int(np.argmax(np.where(ok, link, -np.inf))), n)
         a, b = min(a, b), max(a, b)
+        w_f = w[f_star[a, b]]
         if _incohesive_brute(grouping, w, f_star[a, b], members[a], members[b]) or (
-            grouping._separated(w[f_star[a, b]], members[a], members[b])
+            grouping._separated(lambda r, c, w_f=w_f: w_f[np.ix_(r, c)], members[a], members[b])
         ):
             refused[a, b] = refused[b, a] = True
             continue
@@ -502,7 +503,7 @@ def _agglomerate_full(grouping: DefaultGrouping, w: np.ndarray) -> list[np.ndarr
 @pytest.mark.parametrize("seed", range(6))
 def test_incremental_agglomeration_equals_the_full_recomputation(seed, cohesion):
     """Same merges, same clusters, on weights of grouped structure plus noise."""
-    from gavagai.learning.grouping import _background_weights
+    from gavagai.learning.grouping import _background_weights, _PairWeights
 
     rng = np.random.default_rng(seed)
     n, n_f = 40, 3
@@ -516,9 +517,43 @@ def test_incremental_agglomeration_equals_the_full_recomputation(seed, cohesion)
         np.fill_diagonal(delta[f], 0.0)
     g = DefaultGrouping(cohesion=cohesion)
     w = _background_weights(delta, g.theta)
-    got, want = g._agglomerate(w), _agglomerate_full(g, w)
+    got, want = g._agglomerate(_PairWeights(delta, g.theta)), _agglomerate_full(g, w)
     assert len(want) > 1
     assert [c.tolist() for c in got] == [c.tolist() for c in want]
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_pair_weight_blocks_are_the_tensor_s_entries_bit_for_bit(dtype):
+    """The grouping computes w block by block (no (F, N, N) copy): every block, in any
+    numbering, must equal the same entries of the whole tensor exactly, and the whole
+    tensor the formula (docs: w = log(theta min(beta_i, beta_j) / Delta_ij))."""
+    from gavagai.learning.grouping import _PairWeights
+
+    rng = np.random.default_rng(0)
+    n, n_f, theta = 37, 3, 0.5
+    d = rng.uniform(0.01, 3.0, (n_f, n, n))
+    d = ((d + d.transpose(0, 2, 1)) / 2).astype(dtype)
+    for f in range(n_f):
+        np.fill_diagonal(d[f], 0.0)
+    pw = _PairWeights(d, theta)
+    full = pw.tensor()
+    for f in range(n_f):
+        off = d[f].astype(float)[~np.eye(n, dtype=bool)].reshape(n, n - 1)
+        scale = np.minimum.outer(*[np.median(off, axis=1)] * 2)
+        want = np.log(theta * scale / np.maximum(d[f], 1e-3 * scale))
+        np.fill_diagonal(want, 0.0)
+        np.testing.assert_allclose(full[f], want, rtol=1e-12, atol=1e-12)
+    order = rng.permutation(n)
+    canon = pw.in_order(order)
+    for _ in range(20):
+        f = int(rng.integers(n_f))
+        rows = rng.choice(n, int(rng.integers(1, n)), replace=False)
+        cols = rng.choice(n, int(rng.integers(1, n)), replace=False)
+        np.testing.assert_array_equal(pw.block(f, rows, cols), full[f][np.ix_(rows, cols)])
+        want = full[f][np.ix_(order[rows], order[cols])]
+        np.testing.assert_array_equal(canon.block(f, rows, cols), want)
+    members = np.sort(rng.choice(n, 9, replace=False))
+    np.testing.assert_array_equal(pw.members(members), full[:, members][:, :, members])
 
 
 def circle_tracks(radii, n_each=5, noise=0.01, n_s=50, seed=0):

@@ -296,3 +296,20 @@ def test_exact_ties_go_to_the_earliest_point():
     k = (np.array([[-1.0, 0.0], [1.0, 0.0]]), np.array([[0.0, 1.0], [0.0, -1.0]]))
     delta = similarity_tensor([[t[0], k[0]]], [[t[1], k[1]]], "min")
     assert delta[0, 0, 1] == 0.0
+
+
+@pytest.mark.parametrize("sym", ["min", "max"])
+def test_float32_storage_is_the_float64_tensor_rounded_once(sym):
+    """The default learner stores the tensor in float32 (half the memory): each framing
+    is computed in float64 and rounded once, nothing else changes."""
+    from gavagai.learning.similarity import Similarity
+
+    states, vels = _mixed_demos(np.random.default_rng(13), 19)
+    wide = similarity_tensor(states, vels, sym, max_gap=0.5)
+    narrow = Similarity(sym, 0.5, dtype="float32")(states, vels)
+    assert narrow.dtype == np.float32 and wide.dtype == np.float64
+    np.testing.assert_array_equal(narrow, wide.astype(np.float32))
+    with pytest.raises(ValueError, match="dtype"):
+        Similarity(dtype="float16")
+    with pytest.raises(ValueError, match="dtype"):
+        similarity_tensor(states, vels, sym, dtype="int8")

@@ -19,6 +19,10 @@ demonstrations were given, as the paper claims for its algorithm.
 
 from __future__ import annotations
 
+import copy
+import functools
+from collections.abc import Callable
+
 import numpy as np
 from scipy.stats import mannwhitneyu
 
@@ -29,7 +33,9 @@ __all__ = ["DefaultGrouping", "PaperGrouping", "tasks_recovered"]
 
 
 def _check_delta(delta: np.ndarray) -> np.ndarray:
-    d = np.asarray(delta, dtype=float)
+    d = np.asarray(delta)
+    if not np.issubdtype(d.dtype, np.floating):
+        d = d.astype(float)  # float32 stays float32: no float64 copy of the tensor
     if d.ndim != 3 or d.shape[1] != d.shape[2]:
         raise bad_argument("Delta", f"must have shape (F, N, N), got {d.shape}")
     if d.shape[0] < 1 or d.shape[1] < 2:
@@ -52,7 +58,7 @@ def _canonical_order(delta: np.ndarray) -> np.ndarray:
     interchangeable for both algorithms.
     """
     n_f, n, _ = delta.shape
-    keys = np.empty((n, n_f * n))
+    keys = np.empty((n, n_f * n), delta.dtype)
     for f in range(n_f):  # framing by framing, into one array: no second copy of it
         keys[:, f * n : (f + 1) * n] = np.sort(delta[f], axis=1)
     # np.lexsort sorts by the last key first: feed the columns in reverse.
@@ -329,7 +335,16 @@ def _logsumexp1(a: np.ndarray) -> np.ndarray:
 def _background_weights(
     delta: np.ndarray, theta: float, order: np.ndarray | None = None
 ) -> np.ndarray:
-    """Log-ratio similarity ``w_f(i, j) = log(theta * min(beta_f(i), beta_f(j)) / Delta_f(i, j))``.
+    """Log-ratio similarity ``w_f(i, j) = log(theta * min(beta_f(i), beta_f(j)) / Delta_f(i, j))``
+    of every pair, as one (F, N, N) float64 tensor (see :class:`_PairWeights`).
+
+    ``order`` (optional) permutes the demonstrations first.
+    """
+    return _PairWeights(delta, theta).in_order(order).tensor()
+
+
+class _PairWeights:
+    """The log-ratio similarities ``w_f(i, j)``, computed from ``Delta`` block by block.
 
     ``beta_f(i)`` is the median distance of demonstration ``i`` to all others in
     framing ``f``: with several tasks, most other demonstrations belong to other
@@ -339,20 +354,56 @@ def _background_weights(
     that a featureless demonstration that is a little like everything (a short
     straight reach) cannot join a group whose members are otherwise distinctive.
 
-    ``order`` (optional) permutes the demonstrations first. Computed one framing
-    at a time: the tensor of all framings at once held five copies of it at the
-    peak (N = 1000, 5 framings: 201 MB for a 40 MB result).
+    Only ``beta`` (F, N) is stored: a block is computed when asked, in float64
+    whatever ``Delta``'s dtype, with the same operations for every block, so a
+    block equals the same entries of the whole tensor bit for bit (tested). The
+    grouping thus holds no (F, N, N) copy of ``w`` beside ``Delta``. ``order``
+    numbers the demonstrations: block row ``i`` is demonstration ``order[i]``.
     """
-    n_f, n, _ = delta.shape
-    off = ~np.eye(n, dtype=bool)
-    w = np.empty((n_f, n, n))
-    for f in range(n_f):
-        d = delta[f] if order is None else delta[f][np.ix_(order, order)]
-        beta = np.maximum(np.median(d[off].reshape(n, n - 1), axis=1), 1e-12)
-        scale = np.minimum(beta[:, None], beta[None, :])
-        w[f] = np.log(theta * scale / np.maximum(d, 1e-3 * scale))
-        w[f][~off] = 0.0
-    return w
+
+    def __init__(self, delta: np.ndarray, theta: float) -> None:
+        n_f, n, _ = delta.shape
+        off = ~np.eye(n, dtype=bool)
+        self.delta, self.theta, self.order = delta, float(theta), np.arange(n)
+        self.beta = np.empty((n_f, n))
+        for f in range(n_f):  # in float64: a float32 median would round its midpoint
+            rows = np.asarray(delta[f][off], float).reshape(n, n - 1)
+            self.beta[f] = np.maximum(np.median(rows, axis=1), 1e-12)
+
+    def in_order(self, order: np.ndarray | None) -> _PairWeights:
+        """The same weights, numbered by ``order`` (None: input order)."""
+        other = copy.copy(self)
+        other.order = self.order if order is None else np.asarray(order)
+        return other
+
+    def block(self, f: int, rows, cols, out: np.ndarray | None = None) -> np.ndarray:
+        """``w_f`` of rows x cols (indices in this numbering), float64 (into ``out``).
+
+        ``log(theta * scale / max(Delta, 1e-3 * scale))`` with ``scale`` the smaller
+        background, evaluated in place: one (rows, cols) temporary besides ``out``.
+        """
+        r, c = self.order[np.asarray(rows, int)], self.order[np.asarray(cols, int)]
+        scale = np.minimum(self.beta[f][r][:, None], self.beta[f][c][None, :])
+        w = np.multiply(scale, 1e-3, out=out)
+        np.maximum(self.delta[f][np.ix_(r, c)], w, out=w)
+        scale *= self.theta
+        np.divide(scale, w, out=w)
+        np.log(w, out=w)
+        w[r[:, None] == c[None, :]] = 0.0
+        return w
+
+    def members(self, members) -> np.ndarray:
+        """(F, m, m): every framing's ``w`` among ``members``."""
+        return np.stack([self.block(f, members, members) for f in range(len(self.beta))])
+
+    def tensor(self) -> np.ndarray:
+        """(F, N, N) float64: every pair in every framing (one framing at a time)."""
+        n_f, n = self.beta.shape
+        every = np.arange(n)
+        out = np.empty((n_f, n, n))
+        for f in range(n_f):
+            self.block(f, every, every, out=out[f])
+        return out
 
 
 class DefaultGrouping:
@@ -447,7 +498,8 @@ class DefaultGrouping:
         Mean track error of each group per framing (state units; NaN when
         ``fit`` got no ``tracks``).
     weights_ : ndarray of shape (F, N, N)
-        The pair similarities ``w_f(i, j)`` in input order.
+        The pair similarities ``w_f(i, j)`` in input order, float64 (computed from
+        ``Delta`` when read: the estimator keeps no copy of it).
 
     Notes
     -----
@@ -530,7 +582,7 @@ class DefaultGrouping:
         complexity = self._complexity(n_f)
         tracks = _check_tracks(tracks, n_f, n)
         order = _canonical_order(delta)
-        w = _background_weights(delta, self.theta, order)
+        weights = _PairWeights(delta, self.theta)
         apart = None
         if moved is not None:
             m = np.asarray(moved, bool)[order]
@@ -540,21 +592,24 @@ class DefaultGrouping:
         apart_tracks = None
         if self.track_separation and tracks is not None:
             apart_tracks = [t[order] for t in tracks]
-        clusters = self._agglomerate(w, apart, apart_tracks)
+        clusters = self._agglomerate(weights.in_order(order), apart, apart_tracks)
         groups = [order[c] for c in clusters if len(c) >= max(self.min_group_size, 2)]
         self.labels_ = _relabel(groups, n)
         self.n_groups_ = len(groups)
         groups = sorted(groups, key=lambda g: int(np.min(g)))
-        inv = np.argsort(order)
-        self.weights_ = np.empty_like(w)
-        for f in range(n_f):
-            self.weights_[f] = w[f][np.ix_(inv, inv)]
+        self.pair_weights_ = weights
         self._choose_framings(groups, complexity, tracks)
         return self
 
+    @property
+    def weights_(self) -> np.ndarray:
+        """(F, N, N) float64 pair similarities in input order (class Attributes)."""
+        return self.pair_weights_.tensor()
+
     def _choose_framings(self, groups: list[np.ndarray], complexity: np.ndarray, tracks) -> None:
         """``framings_``, ``framing_evidence_`` and ``track_error_`` (see class Notes)."""
-        n_f = self.weights_.shape[0]
+        weights = self.pair_weights_
+        n_f = len(weights.beta)
         evidence = np.zeros((len(groups), n_f))
         track_error = np.full((len(groups), n_f), np.nan)
         framings = np.zeros(len(groups), dtype=int)
@@ -563,7 +618,8 @@ class DefaultGrouping:
             fits = np.ones(n_f, dtype=bool)
             if tracks is not None:
                 track_error[g], fits = _track_candidates(tracks, members, self.theta)
-            evidence[g], framings[g] = self._framing(self.weights_, members, complexity, fits)
+            sub = weights.members(members)
+            evidence[g], framings[g] = self._framing(sub, complexity, fits)
         self.framing_evidence_ = evidence
         self.track_error_ = track_error
         self.framings_ = framings
@@ -598,7 +654,7 @@ class DefaultGrouping:
         return c
 
     def _agglomerate(
-        self, w: np.ndarray, apart: np.ndarray | None = None, tracks=None
+        self, weights: _PairWeights, apart: np.ndarray | None = None, tracks=None
     ) -> list[np.ndarray]:
         """Average-linkage merging on ``w`` with one framing per cluster.
 
@@ -608,24 +664,20 @@ class DefaultGrouping:
         with the same floating-point operations, so the same merges
         (tests/test_grouping.py compares with the full recomputation).
         """
-        n = w.shape[1]
-        st = _AgglomerationState(w)
+        st = _AgglomerationState(weights.tensor())
+        n = len(st.size)
         refused = np.eye(n, dtype=bool)
         # Cannot-links stay valid on cluster representatives: clusters never mix them.
         never = np.zeros((n, n), bool) if apart is None else apart
         members: list[list[int]] = [[i] for i in range(n)]
         spreads: dict = {}  # the track test's per-part spreads, kept until a part changes
         while True:
-            alive = st.alive
-            ok = ~refused & ~never & alive[:, None] & alive[None, :]
-            ok &= (st.gain > 0) & (st.link > 0)
-            if self.cohesion is not None:
-                st.forbid_incohesive(ok, self.cohesion, self.cohesion_min_part)
-            if not ok.any():
+            pair = st.best_pair(refused, never, self.cohesion, self.cohesion_min_part)
+            if pair is None:
                 break
-            a, b = divmod(int(np.argmax(np.where(ok, st.link, -np.inf))), n)
-            a, b = min(a, b), max(a, b)
-            if self._separated(w[st.f_star[a, b]], members[a], members[b]) or (
+            a, b = min(pair), max(pair)
+            f = int(st.f_star[a, b])
+            if self._separated(functools.partial(weights.block, f), members[a], members[b]) or (
                 tracks is not None
                 and min(len(members[a]), len(members[b])) >= 2
                 and _tracks_apart(tracks, members[a], members[b], self.track_separation, spreads)
@@ -639,8 +691,9 @@ class DefaultGrouping:
             refused[a, a] = True
         return [np.array(sorted(members[c])) for c in np.flatnonzero(st.alive)]
 
-    def _separated(self, w_f: np.ndarray, part_a: list[int], part_b: list[int]) -> bool:
-        """Whether a merge crosses a real gap: refuse it.
+    def _separated(self, w_f: Callable, part_a: list[int], part_b: list[int]) -> bool:
+        """Whether a merge crosses a real gap: refuse it (``w_f(rows, cols)``: the
+        block of the merged framing's ``w``).
 
         Two conditions, both needed:
 
@@ -661,10 +714,10 @@ class DefaultGrouping:
         """
         if self.alpha <= 0:
             return False
-        across = w_f[np.ix_(part_a, part_b)].ravel()
+        across = w_f(part_a, part_b).ravel()
         if np.mean(across) >= np.log(1.0 / self.theta):
             return False
-        inside = [w_f[np.ix_(p, p)][np.triu_indices(len(p), 1)] for p in (part_a, part_b)]
+        inside = [w_f(p, p)[np.triu_indices(len(p), 1)] for p in (part_a, part_b)]
         inside = np.concatenate(inside)
         if len(inside) == 0:
             return False
@@ -673,12 +726,10 @@ class DefaultGrouping:
         return bool(p < self.alpha)
 
     @staticmethod
-    def _framing(
-        w: np.ndarray, members: np.ndarray, complexity: np.ndarray, allowed: np.ndarray
-    ) -> tuple:
-        """Mean pair similarity per framing, and the framing chosen among ``allowed``."""
-        sub = w[:, members][:, :, members]
-        m = len(members)
+    def _framing(sub: np.ndarray, complexity: np.ndarray, allowed: np.ndarray) -> tuple:
+        """Mean pair similarity per framing, and the framing chosen among ``allowed``
+        (``sub``: (F, m, m), ``w`` among a group's members)."""
+        m = sub.shape[1]
         mean = sub.sum(axis=(1, 2)) / (m * (m - 1))
         best = int(np.flatnonzero(allowed)[np.argmax(mean[allowed])])
         if m < 3:
@@ -811,40 +862,85 @@ def _tracks_apart(
     return bool(across > ratio * own)
 
 
+#: Entries of an (N, N) score array scanned at once (8 MB of float64).
+_BLOCK = 2**20
+
+
+def _row_blocks(n_rows: int, n_cols: int) -> list[slice]:
+    """Slices of consecutive rows, about :data:`_BLOCK` entries each."""
+    step = max(1, _BLOCK // max(n_cols, 1))
+    return [slice(lo, lo + step) for lo in range(0, n_rows, step)]
+
+
 class _AgglomerationState:
     """Sums of ``w`` within and across clusters, and every pair's merge scores.
 
     ``total[f, a, b]`` (pairs inside a, inside b and across) decides the framing
-    ``f_star`` the merged cluster would get; ``gain`` is how much it beats both
-    clusters' own best framings, ``link`` the average across-similarity in it.
+    ``f_star`` the merged cluster would get; ``gains`` whether it beats both
+    clusters' own best framings (only the sign of that gain is ever used, so a
+    boolean is kept: 1 byte a pair instead of 8), ``link`` the average
+    across-similarity in it.
     """
 
     def __init__(self, w: np.ndarray) -> None:
         n_f, n, _ = w.shape
-        self.cross = w.copy()  # cross[f, a, b]: sum of w_f over pairs between a and b
+        self.cross = w  # cross[f, a, b]: sum of w_f over pairs between a and b (w, taken over)
         self.within = np.zeros((n_f, n))  # within[f, a]: sum of w_f over pairs inside a
         self.size = np.ones(n)
         self.alive = np.ones(n, dtype=bool)
         self.best_self = self.within.max(axis=0)
         # Nothing is inside a singleton, so a pair's total evidence is its cross term:
-        # ``within[a] + within[b] + cross`` without a copy of the tensor.
-        total = self.cross
-        self.f_star = total.argmax(axis=0)
-        self.gain = total.max(axis=0) - self.best_self[:, None] - self.best_self[None, :]
-        self.link = np.take_along_axis(self.cross, self.f_star[None], axis=0)[0] / np.outer(
-            self.size, self.size
-        )
+        # ``within[a] + within[b] + cross`` without a copy of the tensor. The (N, N)
+        # scores are filled a block of rows at a time, f_star in the smallest integer
+        # type: at N = 5000 each float64 (N, N) temporary would be 200 MB.
+        self.f_star = np.empty((n, n), np.min_scalar_type(n_f))
+        self.gains, self.link = np.empty((n, n), bool), np.empty((n, n))
+        for rows in _row_blocks(n, n):
+            total = self.cross[:, rows]
+            f = total.argmax(axis=0)
+            self.f_star[rows] = f
+            self.gains[rows] = total.max(axis=0) - self.best_self[rows, None] - self.best_self > 0
+            self.link[rows] = np.take_along_axis(total, f[None], axis=0)[0] / np.outer(
+                self.size[rows], self.size
+            )
 
-    def forbid_incohesive(self, ok: np.ndarray, ratio: float, min_part: int) -> None:
-        """Clear ``ok`` for pairs of clusters of ``min_part`` or more whose mean cross
-        similarity (in the merged framing) is below ``ratio`` times the less cohesive
-        one's own mean pair similarity (in its own best framing)."""
-        big = np.flatnonzero(self.alive & (self.size >= min_part))  # few: only those are tested
-        if len(big) > 1:
-            n = self.size[big]
-            own = self.best_self[big] / (n * (n - 1) / 2)
-            link = self.link[np.ix_(big, big)]
-            ok[np.ix_(big, big)] &= link >= ratio * np.minimum(own[:, None], own[None, :])
+    def best_pair(
+        self, refused: np.ndarray, never: np.ndarray, ratio: float | None, min_part: int
+    ) -> tuple[int, int] | None:
+        """The pair of live clusters that may merge with the highest ``link`` (the first
+        in row-major order on a tie, as ``np.argmax``), or None.
+
+        A pair may merge when neither ``refused`` nor ``never`` holds, it ``gains``,
+        its ``link`` is positive and, with a ``ratio``, :meth:`incohesive` does not
+        forbid it. Scanned a block of consecutive rows at a time (views), so that no
+        (N, N) temporary is made: at N = 5000 each float64 one would be 200 MB.
+        """
+        alive, n = self.alive, len(self.alive)
+        big = np.flatnonzero(alive & (self.size >= min_part)) if ratio is not None else []
+        best, pair = -np.inf, None
+        for rows in _row_blocks(n, n):  # views of consecutive rows: no copies
+            if not alive[rows].any():
+                continue
+            ok = ~refused[rows] & ~never[rows] & alive[rows, None] & alive[None, :]
+            ok &= self.gains[rows] & (self.link[rows] > 0)
+            if len(big) > 1:
+                rb = big[(big >= rows.start) & (big < rows.stop)]
+                ok[np.ix_(rb - rows.start, big)] &= ~self.incohesive(rb, big, ratio)
+            if not ok.any():
+                continue
+            k = int(np.argmax(np.where(ok, self.link[rows], -np.inf)))
+            if self.link[rows].flat[k] > best:
+                best, pair = self.link[rows].flat[k], divmod(k + rows.start * n, n)
+        return pair
+
+    def incohesive(self, a: np.ndarray, b: np.ndarray, ratio: float) -> np.ndarray:
+        """(len(a), len(b)): pairs of clusters whose mean cross similarity (in the merged
+        framing) is below ``ratio`` times the less cohesive one's own mean pair
+        similarity (in its own best framing)."""
+        na, nb = self.size[a], self.size[b]
+        own_a = self.best_self[a] / (na * (na - 1) / 2)
+        own_b = self.best_self[b] / (nb * (nb - 1) / 2)
+        return ~(self.link[np.ix_(a, b)] >= ratio * np.minimum(own_a[:, None], own_b[None, :]))
 
     def merge(self, a: int, b: int) -> None:
         """Merge b into a, then recompute a's row and column of the scores."""
@@ -862,9 +958,9 @@ class _AgglomerationState:
             f = t.argmax(axis=0)
             self.f_star[index] = f
             if index[0] == a:
-                self.gain[index] = t.max(axis=0) - bs[a] - bs
+                self.gains[index] = t.max(axis=0) - bs[a] - bs > 0
             else:
-                self.gain[index] = t.max(axis=0) - bs - bs[a]
+                self.gains[index] = t.max(axis=0) - bs - bs[a] > 0
             cross = self.cross[:, a, :] if index[0] == a else self.cross[:, :, a]
             self.link[index] = np.take_along_axis(cross, f[None], axis=0)[0] / (
                 self.size[a] * self.size if index[0] == a else self.size * self.size[a]

@@ -114,7 +114,7 @@ class Learner:
         selects when its movement is also most like that group's (highest mean
         pair similarity, each group in its framing) and it moved the object as
         the group does; only among two or more groups, since with one the
-        two answers agree whatever they are. Needs a grouping with ``weights_``
+        two answers agree whatever they are. Needs a grouping with ``pair_weights_``
         (:class:`DefaultGrouping`). Development seeds 0-79: of 17 demonstrations
         left out, the two agreed for 10 and named the true task each time; the
         7 where they disagreed stay out (docs/learners.md, "Adoption").
@@ -222,15 +222,15 @@ class Learner:
         self.adopted_ = np.zeros(0, int)
         if not self.adopt or not len(lone) or labels.max() < 1:
             return labels  # with one group, neither the context nor the movement chooses
-        weights = getattr(self.grouping_, "weights_", None)
+        weights = getattr(self.grouping_, "pair_weights_", None)
         if weights is None:
-            raise ValueError("adopt needs a grouping with weights_ (DefaultGrouping)")
+            raise ValueError("adopt needs a grouping with pair_weights_ (DefaultGrouping)")
         chosen = self._new_selector().fit(contexts, labels).predict(contexts[lone])
         members = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
         moved, contact = _moved(demos), _group_contact(labels, demos)
         taken = []
         for i, g in zip(lone, chosen, strict=True):
-            like = [weights[framings[h]][i, m].mean() for h, m in enumerate(members)]
+            like = [weights.block(framings[h], [i], m)[0].mean() for h, m in enumerate(members)]
             if int(np.argmax(like)) == g and moved[i] == contact[g]:
                 taken.append((i, g))
         for i, g in taken:  # after the loop: every decision sees the same groups

@@ -160,7 +160,10 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     paper's policy recipe on the same groups, to measure that stage alone; see
     :class:`~gavagai.learning.similarity.Similarity`,
     :class:`~gavagai.learning.grouping.DefaultGrouping` and
-    :class:`~gavagai.learning.policy.PolicyRecipe` for the others."""
+    :class:`~gavagai.learning.policy.PolicyRecipe` for the others. The distance
+    tensor is stored in float32 (each framing computed in float64, then rounded):
+    half the memory, and on the development seeds the same groups
+    (docs/results.md, "Memory at N = 5000")."""
     if policy not in ("default", "paper"):
         raise ValueError(f"policy must be 'default' or 'paper', got {policy!r}")
     recipe = (
@@ -170,7 +173,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     )
     return Learner(
         framings,
-        similarity=Similarity("max", max_gap),
+        similarity=Similarity("max", max_gap, dtype="float32"),
         grouping=DefaultGrouping(
             theta=theta,
             alpha=alpha,

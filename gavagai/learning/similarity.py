@@ -51,6 +51,9 @@ CHANCE_LEVEL = float(np.pi**2 / 3.0)
 #: (docs/grouping.md): 1.3 of 7 at 0.02, 2.2 at 0.05, 3.2 at 0.1, 2.9 at 0.2.
 DEFAULT_MIN_SPEED = 0.1
 
+#: How a distance tensor may be stored.
+DTYPES = ("float64", "float32")
+
 
 def _as_demo(states: np.ndarray, velocities: np.ndarray, field: str) -> tuple[np.ndarray, ...]:
     """Check one demonstration's arrays and return them as float arrays."""
@@ -192,6 +195,7 @@ def similarity_tensor(
     min_speed: float = DEFAULT_MIN_SPEED,
     max_gap: float | None = None,
     workers: int = -1,
+    dtype: str = "float64",
 ) -> np.ndarray:
     """Distance tensor ``Delta[f, t, k]`` between all pairs of demonstrations.
 
@@ -212,6 +216,10 @@ def similarity_tensor(
     workers : int
         Threads (-1 = all cores numba may use). The result does not depend on it:
         every pair is computed by one thread.
+    dtype : {"float64", "float32"}
+        How the tensor is stored. Each framing is computed in float64 either way;
+        ``"float32"`` rounds the stored values (relative error below 6e-8) and halves
+        the tensor (``4 F N^2`` bytes: 470 MB for F = 5 at N = 5000).
 
     Returns
     -------
@@ -235,7 +243,11 @@ def similarity_tensor(
     from gavagai.learning._nearest import directed_sums, symmetrize_inplace
 
     n_demos = _check_tensor_args(states, velocities, symmetrize, min_speed, max_gap)
-    delta = np.empty((len(states), n_demos, n_demos))
+    if dtype not in DTYPES:
+        raise bad_argument("dtype", f"must be one of {DTYPES}, got {dtype!r}")
+    delta = np.empty((len(states), n_demos, n_demos), dtype)
+    # float32: each framing in float64 here, then rounded once into the tensor.
+    buf = np.empty((n_demos, n_demos)) if dtype != "float64" else None
     for f in range(len(states)):
         points, units = _framing_points(states, velocities, f, n_demos, min_speed)
         counts = np.array([len(p) for p in points], dtype=np.int64)
@@ -246,8 +258,11 @@ def similarity_tensor(
         heading = np.arctan2(all_u[:, 1], all_u[:, 0])
         gap = -1.0 if max_gap is None else float(max_gap)
         use_min = symmetrize == "min"
-        directed_sums(all_p, heading, starts, gap, CHANCE_LEVEL, delta[f], workers, use_min)
-        symmetrize_inplace(delta[f], symmetrize == "max")
+        out = delta[f] if buf is None else buf
+        directed_sums(all_p, heading, starts, gap, CHANCE_LEVEL, out, workers, use_min)
+        symmetrize_inplace(out, symmetrize == "max")
+        if buf is not None:
+            delta[f] = buf
     return delta
 
 
@@ -317,19 +332,29 @@ class Similarity:
         comparing directions with a far-away point: without a distance limit a
         straight push looks like any straight segment anywhere (reference notes;
         here: experiment 2's reaches and pushes merge in the start-origin framing).
+    dtype : {"float64", "float32"}
+        How the tensor is stored (:func:`similarity_tensor`): the default learner
+        keeps float32, half the memory of the largest array a run holds.
     """
 
-    def __init__(self, symmetrize: str = "max", max_gap: float | None = 0.5) -> None:
+    def __init__(
+        self, symmetrize: str = "max", max_gap: float | None = 0.5, dtype: str = "float64"
+    ) -> None:
         if symmetrize not in ("min", "max"):
             raise ValueError(f"symmetrize must be 'min' or 'max', got {symmetrize!r}")
         if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 0):
             raise ValueError(f"max_gap must be > 0 or None, got {max_gap!r}")
+        if dtype not in DTYPES:
+            raise ValueError(f"dtype must be one of {DTYPES}, got {dtype!r}")
         self.symmetrize = symmetrize
         self.max_gap = max_gap
+        self.dtype = dtype
 
     def __call__(self, states, velocities) -> np.ndarray:
         """``Delta[f, t, k]`` of :func:`similarity_tensor`."""
-        return similarity_tensor(states, velocities, self.symmetrize, max_gap=self.max_gap)
+        return similarity_tensor(
+            states, velocities, self.symmetrize, max_gap=self.max_gap, dtype=self.dtype
+        )
 
     def __repr__(self) -> str:
-        return f"Similarity({self.symmetrize!r}, max_gap={self.max_gap!r})"
+        return f"Similarity({self.symmetrize!r}, max_gap={self.max_gap!r}, dtype={self.dtype!r})"
