@@ -72,7 +72,8 @@ PAPER = {
     "selector": False,
     "policy": False,
 }
-DEFAULT = dict.fromkeys(PAPER, True)
+#: Adoption is a candidate, off in the default learner (docs/learners.md, "Adoption").
+DEFAULT = dict.fromkeys(PAPER, True) | {"adopt": False}
 #: Changes that exist only with the default grouping (applied with it; adoption
 #: needs its pair similarities).
 INSIDE_GROUPING = ("goals", "contact", "cohesion", "adopt")
@@ -80,11 +81,11 @@ INSIDE_GROUPING = ("goals", "contact", "cohesion", "adopt")
 
 def configurations() -> dict[str, dict[str, bool]]:
     out = {"paper": PAPER, "default": DEFAULT}
-    for change in PAPER:
+    for change in (c for c in PAPER if c != "adopt"):
         if change not in INSIDE_GROUPING:
             on = {**PAPER, change: True}
             if change == "grouping":  # the default grouping as the default uses it
-                on |= dict.fromkeys(INSIDE_GROUPING, True)
+                on |= {c: DEFAULT[c] for c in INSIDE_GROUPING}
             out[f"paper+{change}"] = on
         out[f"default-{change}"] = {**DEFAULT, change: False}
     # The fewest changes the paper's own results need (docs/learners.md): the policy
@@ -92,7 +93,8 @@ def configurations() -> dict[str, dict[str, bool]]:
     for extra in (("selector",), ("perception",), ("selector", "perception")):
         parts = {**PAPER, "policy": True} | dict.fromkeys(extra, True)
         out["paper+policy+" + "+".join(extra)] = parts
-    # A candidate change, measured on development seeds before any use.
+    # Candidate changes, measured on development seeds before any use.
+    out["default+adopt"] = {**DEFAULT, "adopt": True}
     for ratio in (2, 4, 8):
         out[f"default+track_separation_{ratio}"] = {**DEFAULT, "track_separation": ratio}
     return out

@@ -60,10 +60,11 @@ def test_adoption_is_off_by_default_and_needs_the_weights():
         learner._adopt(contexts, labels, framings, demos)
 
 
-def test_the_default_learner_adopts_and_the_paper_learner_does_not():
-    assert make_learner("default", ("robot",), 0).adopt
+def test_adoption_is_a_parameter_of_the_default_learner_off_unless_asked():
+    """Off by default: on experiment 2 it adopts the reaches the paper leaves out."""
+    assert not make_learner("default", ("robot",), 0).adopt
     assert not make_learner("paper", ("robot",), 0).adopt
-    assert not make_learner("default", ("robot",), 0, adopt=False).adopt
+    assert make_learner("default", ("robot",), 0, adopt=True).adopt
 
 
 def test_with_one_group_nothing_is_adopted():

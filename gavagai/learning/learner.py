@@ -117,7 +117,9 @@ class Learner:
         two answers agree whatever they are. Needs a grouping with ``pair_weights_``
         (:class:`DefaultGrouping`). Development seeds 0-79: of 17 demonstrations
         left out, the two agreed for 10 and named the true task each time; the
-        7 where they disagreed stay out (docs/learners.md, "Adoption").
+        7 where they disagreed stay out (docs/learners.md, "Adoption"). Off in
+        the default learner: on experiment 2 it gives task 7's reaches, which the
+        paper leaves out, to the groups of tasks 1-6 (seeds 2, 3, 4, 7, 8 of 0-9).
     random_state : int or None
 
     Attributes
