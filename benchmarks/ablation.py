@@ -72,8 +72,7 @@ PAPER = {
     "selector": False,
     "policy": False,
 }
-#: Adoption is a candidate, off in the default learner (docs/learners.md, "Adoption").
-DEFAULT = dict.fromkeys(PAPER, True) | {"adopt": False}
+DEFAULT = dict.fromkeys(PAPER, True)
 #: Changes that exist only with the default grouping (applied with it; adoption
 #: needs its pair similarities).
 INSIDE_GROUPING = ("goals", "contact", "cohesion", "adopt")
@@ -81,7 +80,7 @@ INSIDE_GROUPING = ("goals", "contact", "cohesion", "adopt")
 
 def configurations() -> dict[str, dict[str, bool]]:
     out = {"paper": PAPER, "default": DEFAULT}
-    for change in (c for c in PAPER if c != "adopt"):
+    for change in PAPER:
         if change not in INSIDE_GROUPING:
             on = {**PAPER, change: True}
             if change == "grouping":  # the default grouping as the default uses it
@@ -93,8 +92,7 @@ def configurations() -> dict[str, dict[str, bool]]:
     for extra in (("selector",), ("perception",), ("selector", "perception")):
         parts = {**PAPER, "policy": True} | dict.fromkeys(extra, True)
         out["paper+policy+" + "+".join(extra)] = parts
-    # Candidate changes, measured on development seeds before any use.
-    out["default+adopt"] = {**DEFAULT, "adopt": True}
+    # A candidate change, measured on development seeds before any use.
     for ratio in (2, 4, 8):
         out[f"default+track_separation_{ratio}"] = {**DEFAULT, "track_separation": ratio}
     return out

@@ -19,10 +19,11 @@ def _demo(moved: float = 0.0) -> Demonstration:
 
 def _case():
     """Groups 0-2 of four, contexts around (0, 0), (5, 0), (0, 5); rows 12-15 left
-    out, with contexts near group 1; weights per framing (two framings)."""
+    out, with contexts among group 1's; weights per framing (two framings)."""
     rng = np.random.default_rng(0)
-    centres = np.array([[0, 0], [5, 0], [0, 5], [5, 0.2]], float)
+    centres = np.array([[0, 0], [5, 0], [0, 5]], float)
     contexts = np.vstack([c + rng.normal(0, 0.3, (4, 2)) for c in centres])
+    contexts = np.vstack([contexts, contexts[4:8].mean(0) + rng.normal(0, 0.02, (4, 2))])
     labels = np.r_[np.repeat([0, 1, 2], 4), [-1] * 4]
     w = np.zeros((2, 16, 16))
     # Row 12 moves like group 1, row 13 like group 2 (context says 1); row 14 like
@@ -50,6 +51,43 @@ def test_only_a_demonstration_whose_context_and_movement_agree_is_adopted():
     assert learner.adopted_.tolist() == [12]
 
 
+def test_a_context_unlike_the_chosen_group_s_is_not_adopted():
+    """The selector names a group for any context: experiment 2's task 7, which has
+    no group, was given to the group of L. Row 12 moves like group 1 and its context
+    is nearest group 1's, but 2.5 units off where group 1's members lie 0.3 apart."""
+    contexts, labels, framings, demos, w = _case()
+    contexts[12] = [5.0, 2.5]
+    learner = Learner(("robot", "object"), adopt=True)
+    learner.grouping_ = _grouping(w)
+    assert learner._new_selector().fit(contexts, labels).predict(contexts[12:13])[0] == 1
+    out = learner._adopt(contexts, labels, framings, demos)
+    assert out[12:].tolist() == [-1, -1, -1, -1]
+
+
+def test_the_context_spread_is_a_leave_one_out_mahalanobis_reach():
+    """Typical means no farther from the group's mean (pooled Ledoit-Wolf covariance of
+    standardised contexts) than its farthest member is from the mean of the others."""
+    from sklearn.covariance import ledoit_wolf
+
+    from gavagai.learning.learner import _ContextSpread
+
+    contexts, labels, _, _, _ = _case()
+    spread = _ContextSpread(contexts, labels)
+    x = contexts[labels >= 0]
+    z = (x - x.mean(0)) / x.std(0)
+    g = labels[labels >= 0]
+    means = np.array([z[g == k].mean(0) for k in range(3)])
+    prec = np.linalg.inv(ledoit_wolf(z - means[g], assume_centered=True)[0])
+    for k in range(3):
+        zk = z[g == k]
+        loo = [zk[j] - np.delete(zk, j, 0).mean(0) for j in range(len(zk))]
+        reach = max(r @ prec @ r for r in loo)
+        np.testing.assert_allclose(spread.reach_[k], reach, rtol=1e-9)
+        inside = means[k] * x.std(0) + x.mean(0)
+        assert spread(inside, k)
+        assert not spread(inside + 10 * x.std(0), k)
+
+
 def test_adoption_is_off_by_default_and_needs_the_weights():
     contexts, labels, framings, demos, w = _case()
     learner = Learner(("robot", "object"))
@@ -60,11 +98,10 @@ def test_adoption_is_off_by_default_and_needs_the_weights():
         learner._adopt(contexts, labels, framings, demos)
 
 
-def test_adoption_is_a_parameter_of_the_default_learner_off_unless_asked():
-    """Off by default: on experiment 2 it adopts the reaches the paper leaves out."""
-    assert not make_learner("default", ("robot",), 0).adopt
+def test_the_default_learner_adopts_and_the_paper_learner_does_not():
+    assert make_learner("default", ("robot",), 0).adopt
     assert not make_learner("paper", ("robot",), 0).adopt
-    assert make_learner("default", ("robot",), 0, adopt=True).adopt
+    assert not make_learner("default", ("robot",), 0, adopt=False).adopt
 
 
 def test_with_one_group_nothing_is_adopted():

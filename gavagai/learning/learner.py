@@ -73,6 +73,43 @@ def _group_contact(labels: np.ndarray, demos: Sequence[Demonstration]) -> np.nda
     return np.array([moved[labels == g].mean() > 0.5 for g in range(labels.max() + 1)], bool)
 
 
+class _ContextSpread:
+    """Whether a context lies within a group's contexts as far as its own members do.
+
+    Mahalanobis distance to the group's mean under the within-group covariance
+    pooled over all groups (standardised columns, Ledoit-Wolf shrinkage, as the
+    selector pools it). A member's distance is taken to the mean of the others
+    (closed form: ``n / (n - 1)`` times its distance to the group's mean), so a
+    new context of the group is compared with what the members themselves show:
+    typical when no farther than the farthest of them. The selector must name a
+    group for any context; this says whether the context looks like that group's.
+    """
+
+    def __init__(self, contexts: np.ndarray, labels: np.ndarray) -> None:
+        from sklearn.covariance import ledoit_wolf
+
+        keep = labels >= 0
+        x = contexts[keep]
+        self.mean_, self.scale_ = x.mean(0), x.std(0) + 1e-12 * (x.std(0).max() + 1e-300)
+        z, g = (x - self.mean_) / self.scale_, labels[keep]
+        self.centres_ = np.array([z[g == k].mean(0) for k in range(labels.max() + 1)])
+        resid = z - self.centres_[g]
+        self.precision_ = np.linalg.pinv(ledoit_wolf(resid, assume_centered=True)[0])
+        self.reach_ = np.zeros(len(self.centres_))
+        for k in range(len(self.centres_)):
+            n = int(np.sum(g == k))
+            d = self._distance(z[g == k], k) * (n / (n - 1)) ** 2 if n > 1 else np.inf
+            self.reach_[k] = np.max(d)
+
+    def _distance(self, z: np.ndarray, k: int) -> np.ndarray:
+        r = np.atleast_2d(z) - self.centres_[k]
+        return np.einsum("ij,jk,ik->i", r, self.precision_, r)
+
+    def __call__(self, context: np.ndarray, k: int) -> bool:
+        z = (np.asarray(context, float) - self.mean_) / self.scale_
+        return bool(self._distance(z, k)[0] <= self.reach_[k])
+
+
 class NoGroupFound(RuntimeError):
     """The grouping found no two demonstrations alike: a fact about the data (too few
     demonstrations of each task, or all unlike each other), not a bug."""
@@ -112,14 +149,16 @@ class Learner:
     adopt : bool
         A demonstration the grouping left out joins the group that its context
         selects when its movement is also most like that group's (highest mean
-        pair similarity, each group in its framing) and it moved the object as
+        pair similarity, each group in its framing), its context lies within
+        that group's as far as the group's own members do (:class:`_ContextSpread`:
+        the selector names some group for any context) and it moved the object as
         the group does; only among two or more groups, since with one the
         two answers agree whatever they are. Needs a grouping with ``pair_weights_``
         (:class:`DefaultGrouping`). Development seeds 0-79: of 17 demonstrations
         left out, the two agreed for 10 and named the true task each time; the
-        7 where they disagreed stay out (docs/learners.md, "Adoption"). Off in
-        the default learner: on experiment 2 it gives task 7's reaches, which the
-        paper leaves out, to the groups of tasks 1-6 (seeds 2, 3, 4, 7, 8 of 0-9).
+        7 where they disagreed stay out (docs/learners.md, "Adoption"). Without
+        the context check, experiment 2's task 7 reaches (which the paper leaves
+        out) joined the groups of tasks 1-6 in seeds 2, 3, 4, 7, 8 of 0-9.
     random_state : int or None
 
     Attributes
@@ -230,10 +269,11 @@ class Learner:
         chosen = self._new_selector().fit(contexts, labels).predict(contexts[lone])
         members = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
         moved, contact = _moved(demos), _group_contact(labels, demos)
+        typical = _ContextSpread(contexts, labels)
         taken = []
         for i, g in zip(lone, chosen, strict=True):
             like = [weights.block(framings[h], [i], m)[0].mean() for h, m in enumerate(members)]
-            if int(np.argmax(like)) == g and moved[i] == contact[g]:
+            if int(np.argmax(like)) == g and moved[i] == contact[g] and typical(contexts[i], g):
                 taken.append((i, g))
         for i, g in taken:  # after the loop: every decision sees the same groups
             labels[i] = g

@@ -154,7 +154,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     min_mixing: float = 0.5,
     end_separation: float = 5.0,
     split_min_part: int = 3,
-    adopt: bool = False,
+    adopt: bool = True,
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
     paper's policy recipe on the same groups, to measure that stage alone; see
