@@ -74,15 +74,19 @@ def _group_contact(labels: np.ndarray, demos: Sequence[Demonstration]) -> np.nda
 
 
 class _ContextSpread:
-    """Whether a context lies within a group's contexts as far as its own members do.
+    """Whether a context lies within a group's contexts as far as members lie within theirs.
 
     Mahalanobis distance to the group's mean under the within-group covariance
     pooled over all groups (standardised columns, Ledoit-Wolf shrinkage, as the
     selector pools it). A member's distance is taken to the mean of the others
     (closed form: ``n / (n - 1)`` times its distance to the group's mean), so a
-    new context of the group is compared with what the members themselves show:
-    typical when no farther than the farthest of them. The selector must name a
-    group for any context; this says whether the context looks like that group's.
+    new context is compared with what the grouped demonstrations themselves show:
+    typical when no farther from the group's mean than the farthest member of any
+    group is from the rest of its own (``reach_``: per group; the test uses their
+    maximum, since the covariance is pooled and a group of four bounds a fifth
+    member only about four times in five: development seeds 0-79, 6 experiments
+    better with the maximum, 5 with the group's own, none worse). The selector must
+    name a group for any context; this says whether the context looks like that group's.
     """
 
     def __init__(self, contexts: np.ndarray, labels: np.ndarray) -> None:
@@ -107,7 +111,7 @@ class _ContextSpread:
 
     def __call__(self, context: np.ndarray, k: int) -> bool:
         z = (np.asarray(context, float) - self.mean_) / self.scale_
-        return bool(self._distance(z, k)[0] <= self.reach_[k])
+        return bool(self._distance(z, k)[0] <= self.reach_.max())
 
 
 class NoGroupFound(RuntimeError):
