@@ -82,8 +82,8 @@ class _ContextSpread:
     (closed form: ``n / (n - 1)`` times its distance to the group's mean), so a
     new context is compared with what the grouped demonstrations themselves show:
     typical when no farther from the group's mean than the farthest member of any
-    group is from the rest of its own (``reach_``: per group; the test uses their
-    maximum, since the covariance is pooled and a group of four bounds a fifth
+    group is from the rest of its own (``reach_`` per group; a context is compared
+    with their maximum, since the covariance is pooled and a group of four bounds a fifth
     member only about four times in five: development seeds 0-79, 6 experiments
     better with the maximum, 5 with the group's own, none worse). The selector must
     name a group for any context; this says whether the context looks like that group's.
@@ -102,8 +102,8 @@ class _ContextSpread:
         self.reach_ = np.zeros(len(self.centres_))
         for k in range(len(self.centres_)):
             n = int(np.sum(g == k))
-            d = self._distance(z[g == k], k) * (n / (n - 1)) ** 2 if n > 1 else np.inf
-            self.reach_[k] = np.max(d)
+            if n > 1:  # a lone member shows no spread
+                self.reach_[k] = np.max(self._distance(z[g == k], k)) * (n / (n - 1)) ** 2
 
     def _distance(self, z: np.ndarray, k: int) -> np.ndarray:
         r = np.atleast_2d(z) - self.centres_[k]
@@ -154,8 +154,9 @@ class Learner:
         A demonstration the grouping left out joins the group that its context
         selects when its movement is also most like that group's (highest mean
         pair similarity, each group in its framing), its context lies within
-        that group's as far as the group's own members do (:class:`_ContextSpread`:
-        the selector names some group for any context) and it moved the object as
+        that group's as far as grouped demonstrations lie within their own groups
+        (:class:`_ContextSpread`: the selector names some group for any context)
+        and it moved the object as
         the group does; only among two or more groups, since with one the
         two answers agree whatever they are. Needs a grouping with ``pair_weights_``
         (:class:`DefaultGrouping`). Development seeds 0-79: of 17 demonstrations
