@@ -937,9 +937,7 @@ class _AgglomerationState:
         """(len(a), len(b)): pairs of clusters whose mean cross similarity (in the merged
         framing) is below ``ratio`` times the less cohesive one's own mean pair
         similarity (in its own best framing)."""
-        na, nb = self.size[a], self.size[b]
-        own_a = self.best_self[a] / (na * (na - 1) / 2)
-        own_b = self.best_self[b] / (nb * (nb - 1) / 2)
+        own_a, own_b = (self.best_self[x] / (self.size[x] * (self.size[x] - 1) / 2) for x in (a, b))
         return ~(self.link[np.ix_(a, b)] >= ratio * np.minimum(own_a[:, None], own_b[None, :]))
 
     def merge(self, a: int, b: int) -> None:

@@ -23,7 +23,7 @@ import numpy as np
 from gavagai.learning.context_regroup import ContextRegrouping
 from gavagai.learning.grouping import DefaultGrouping
 from gavagai.learning.policy import CONTACT_DISPLACEMENT, PolicyRecipe, moving_span
-from gavagai.learning.selection import DiscriminantSelector
+from gavagai.learning.selection import DiscriminantSelector, standard_scale
 from gavagai.learning.similarity import Similarity
 from gavagai.perception.framings import get_framing
 
@@ -67,9 +67,9 @@ def _moved(demos: Sequence[Demonstration]) -> np.ndarray:
     return np.array([d.object_moved > CONTACT_DISPLACEMENT for d in demos])
 
 
-def _group_contact(labels: np.ndarray, demos: Sequence[Demonstration]) -> np.ndarray:
-    """Per group: whether most of its demonstrations moved the object."""
-    moved = _moved(demos)
+def _group_contact(labels: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """Per group: whether most of its demonstrations moved the object (``moved``: per
+    demonstration, :func:`_moved`)."""
     return np.array([moved[labels == g].mean() > 0.5 for g in range(labels.max() + 1)], bool)
 
 
@@ -94,7 +94,7 @@ class _ContextSpread:
 
         keep = labels >= 0
         x = contexts[keep]
-        self.mean_, self.scale_ = x.mean(0), x.std(0) + 1e-12 * (x.std(0).max() + 1e-300)
+        self.mean_, self.scale_ = standard_scale(x)
         z, g = (x - self.mean_) / self.scale_, labels[keep]
         self.centres_ = np.array([z[g == k].mean(0) for k in range(labels.max() + 1)])
         resid = z - self.centres_[g]
@@ -250,7 +250,7 @@ class Learner:
         self.regroup_ = None
         if self.regroup is None:
             return labels, framings
-        contact = _group_contact(labels, demos)
+        contact = _group_contact(labels, _moved(demos))
         ends = [np.array([s[-1] for s in states_f]) for states_f in states]
         self.regroup_ = copy.deepcopy(self.regroup).fit(
             contexts, labels, framings, contact, channels, ends, states
@@ -273,7 +273,8 @@ class Learner:
             raise ValueError("adopt needs a grouping with pair_weights_ (DefaultGrouping)")
         chosen = self._new_selector().fit(contexts, labels).predict(contexts[lone])
         members = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
-        moved, contact = _moved(demos), _group_contact(labels, demos)
+        moved = _moved(demos)
+        contact = _group_contact(labels, moved)
         typical = _ContextSpread(contexts, labels)
         taken = []
         for i, g in zip(lone, chosen, strict=True):

@@ -20,6 +20,13 @@ from __future__ import annotations
 import numpy as np
 
 
+def standard_scale(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each column's mean and standard deviation, the latter floored a little above
+    zero (relative to the largest), so that a constant column divides safely."""
+    std = X.std(0)
+    return X.mean(0), std + 1e-12 * (std.max() + 1e-300)
+
+
 def _check(contexts: np.ndarray, groups: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     X = np.asarray(contexts, float)
     g = np.asarray(groups)
@@ -85,8 +92,7 @@ class DiscriminantSelector:
         from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
 
         X, g, self.groups_ = _check(contexts, groups)
-        self.mean_ = X.mean(0)
-        self.scale_ = X.std(0) + 1e-12 * (X.std(0).max() + 1e-300)
+        self.mean_, self.scale_ = standard_scale(X)
         if len(self.groups_) == 1:  # every context calls for the one group there is
             self.lda_ = None
             return self
