@@ -12,6 +12,7 @@ import pytest
 
 from gavagai.learning.context_regroup import (
     ContextRegrouping,
+    _Overrule,
     _standardised,
     cross_neighbours,
     end_gap,
@@ -266,6 +267,60 @@ def _line(length: float, n: int = 50) -> np.ndarray:
     return np.column_stack([np.zeros(n), np.linspace(0.0, length, n)])
 
 
+def _start_split(rng):
+    """One reach split by where the hand starts: pieces 0 (starts left of x = 0) and
+    1 (right of it) share an object box no other group uses; groups 2 and 3 have
+    object boxes and starts of their own. Channels: object, start."""
+    boxes = [
+        ((-0.5, 2.0), (0.5, 2.5), 12),
+        ((2.0, 0.0), (3.0, 1.0), 6),
+        ((-3.0, 0.0), (-2.0, 1.0), 6),
+    ]
+    obj = np.vstack([rng.uniform(lo, hi, (n, 2)) for lo, hi, n in boxes])
+    start = np.vstack(
+        [
+            rng.uniform((-1.0, -1.0), (0.0, -0.5), (6, 2)),
+            rng.uniform((0.0, -1.0), (1.0, -0.5), (6, 2)),
+            rng.uniform((2.0, -2.0), (3.0, -1.5), (12, 2)),
+        ]
+    )
+    return np.hstack([obj, start]), np.repeat([0, 1, 2, 3], 6), [slice(0, 2), slice(2, 4)]
+
+
+def _alike_pieces(value: float):
+    """Pair similarities: ``value`` between pieces 0 and 1, 1 inside a group, -1 else."""
+    g = np.repeat([0, 1, 2, 3], 6)
+    w = np.where(g[:, None] == g[None, :], 1.0, -1.0)
+    w[np.ix_(g == 0, g == 1)] = w[np.ix_(g == 1, g == 0)] = value
+    return lambda f, rows, cols: w[np.ix_(rows, cols)]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_pieces_alike_that_share_a_trigger_are_joined_whatever_their_starts(seed):
+    """The start channel sets each piece apart from the others and from every other
+    group (a trigger of its own, by the mixing alone); the object box they share
+    and their movements, alike on average, join them. Unlike movements do not."""
+    x, labels, channels = _start_split(np.random.default_rng(seed))
+    blocks = [_standardised(x[:, c]) for c in channels]
+    a, b = labels == 0, labels == 1
+    assert shared_trigger(blocks, a, b, 0.5) and own_trigger(blocks, a, b, 0.5)
+    fit = ContextRegrouping().fit
+    assert fit(x, labels, [0] * 4, [False] * 4, channels).joined_ == []
+    assert fit(x, labels, [0] * 4, [False] * 4, channels, alike=_alike_pieces(0.2)).joined_ == [
+        (0, 1)
+    ]
+    assert fit(x, labels, [0] * 4, [False] * 4, channels, alike=_alike_pieces(-0.2)).joined_ == []
+
+
+def test_alike_movements_never_join_back_a_split():
+    """Pieces that one of the grouping's groups was split into stay apart."""
+    rows = np.arange(4)
+    overrule = _Overrule(lambda f, r, c: np.ones((len(r), len(c))), rows, [0, 1, 0])
+    a, b = np.array([1, 1, 0, 0], bool), np.array([0, 0, 1, 1], bool)
+    assert overrule([0], [1], 0, a, b) and not overrule([0], [2], 0, a, b)
+    assert not overrule([1, 2], [0], 0, a, b)
+
+
 def test_off_path_closed_form():
     """Pushes of 0.85 and 0.31 along one heading: the long one ends 0.54 beyond the
     short one's path, the short one on the long one's: ratio 0.54 / 0.54 = 1. A
@@ -372,6 +427,26 @@ def test_a_lasa_shape_split_by_its_two_routes_is_joined_end_to_end():
         same[np.ix_(~lasa, ~lasa)],
         (on.labels_[:, None] == on.labels_[None, :])[np.ix_(~lasa, ~lasa)],
     )
+
+
+@pytest.mark.slow
+def test_a_reach_split_by_its_starts_is_joined_end_to_end():
+    """Development seed 76 of ``gavagai generate``: 6-reach (an object box triggers a
+    reach to a fixed point) is split 6 + 3 by where the hand starts. The start
+    channel, which holds the start seen from the object too, sets each piece apart;
+    the object box they share and movements alike on average join them."""
+    from gavagai.experiment import collect, gesture_prototype_episode, learn, speech_episode
+    from gavagai.teacher.generate import random_spec
+
+    spec = random_spec(76)
+    data = collect(spec)
+    args = (spec, data.demos, data.tests, "default", speech_episode(spec))
+    on = learn(*args, gesture_prototype_episode(spec)).learner
+    reach = np.array([ep.task == "6-reach" for ep in data.demos])
+    assert len(set(on.grouping_.labels_[reach])) == 2
+    assert len(set(on.labels_[reach])) == 1 and on.labels_[reach][0] >= 0
+    assert set(on.labels_[~reach]).isdisjoint(on.labels_[reach])
+    assert on.regroup_.split_ == [] and len(on.regroup_.joined_) == 1
 
 
 @pytest.mark.slow

@@ -45,7 +45,14 @@ the right of the object, as the object lies left or right of the hand start.
   which they mix sets the two of them apart from all other groups (the trigger
   they share and no other task has, :func:`shared_trigger`) and neither has a
   trigger of its own, the most mixed pair (in its least mixed channel) first.
-  So a split is never joined back.
+  So a split is never joined back. With the grouping's pair similarities
+  (``fit(..., alike=...)``), a pair that shares a trigger and whose movements are
+  alike on average (mean cross-pair similarity above 0, the grouping's own
+  test for "clearly alike") is joined even when one seems to have a trigger of its
+  own: a task split by where the hand starts (a reach to a fixed target from
+  either side of its start box) differs in the start channel, which also holds
+  the start seen from the object, so the object that triggers both pieces sets
+  each apart there as well (:data:`ALIKE_OVERRULES`).
 
 Contexts that say nothing (every channel alike for all demonstrations) change no
 group. No label is used: only what the learner perceived and its own groups.
@@ -230,6 +237,36 @@ def off_path(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) 
     return worst / max(gap, 1e-12 * (worst + 1e-300))
 
 
+#: Development seeds 0-79 of ``gavagai generate``, every pair of pieces of one
+#: framing and contact when the join starts: of the 21 pairs of two tasks that
+#: share a trigger (by coincidence: every other group is triggered in that
+#: channel), none has a mean cross-pair similarity above 0 (largest -0.05); of the
+#: 12 pairs of one task's pieces that a trigger of their own kept apart, 6 share a
+#: trigger, and 3 of those are alike (0.07, 0.51, 0.56): seeds 47, 48, 76.
+ALIKE_OVERRULES = "mean cross-pair similarity > 0"
+
+
+class _Overrule:
+    """Whether two pieces' movements are alike enough to overrule a trigger of
+    their own (:data:`ALIKE_OVERRULES`): their mean cross-pair similarity ``w_f``
+    is above 0. Never for pieces of one of the grouping's groups: a split is not
+    joined back.
+
+    ``alike(f, rows, cols)`` takes input numbering; ``rows`` maps the grouped
+    demonstrations (the masks' numbering) to it; ``origin[g]`` is the grouping's
+    group that group ``g`` came from.
+    """
+
+    def __init__(self, alike, rows: np.ndarray, origin: Sequence[int]) -> None:
+        self.alike, self.rows, self.origin = alike, rows, origin
+
+    def __call__(self, piece_a, piece_b, f: int, a: np.ndarray, b: np.ndarray) -> bool:
+        if {self.origin[g] for g in piece_a} & {self.origin[g] for g in piece_b}:
+            return False
+        w = self.alike(f, self.rows[np.flatnonzero(a)], self.rows[np.flatnonzero(b)])
+        return bool(np.mean(w) > 0.0)
+
+
 class ContextRegrouping:
     """Split groups whose movements end in two places and whose contexts differ, then
     join groups whose contexts mix (module docstring).
@@ -304,6 +341,7 @@ class ContextRegrouping:
         channels: Sequence[slice] | None = None,
         ends: Sequence[np.ndarray] | None = None,
         paths: Sequence[Sequence[np.ndarray]] | None = None,
+        alike=None,
     ) -> ContextRegrouping:
         """Regroup ``labels`` (``framings[g]``, ``contact[g]`` per group).
 
@@ -313,6 +351,11 @@ class ContextRegrouping:
         ``paths`` (optional): per framing, each demonstration's states (N arrays
         (T_i, d_f)); with them a split also needs one part to end off the other
         part's paths (:data:`OFF_PATH`).
+        ``alike`` (optional): ``alike(f, rows, cols)``, the grouping's pair
+        similarities ``w_f`` of demonstrations ``rows`` x ``cols`` (input
+        numbering; ``DefaultGrouping.pair_weights_.block``); with it, a pair that
+        shares a trigger and is alike on average is joined whatever else its
+        contexts say (:data:`ALIKE_OVERRULES`).
         """
         self.check_params()
         labels = np.asarray(labels, int).copy()
@@ -323,15 +366,17 @@ class ContextRegrouping:
         if keep.any():
             x = np.asarray(contexts, float)
             blocks = [_standardised(x[keep][:, c]) for c in (channels or [slice(None)])]
+            origin = list(range(len(framings)))  # the grouping's group each one came from
             if ends is not None:
-                self._split(blocks, labels, framings, contact, ends, paths)
-            pieces = self._join(blocks, labels[keep], framings, contact)
+                self._split(blocks, labels, framings, contact, ends, paths, origin)
+            overrules = None if alike is None else _Overrule(alike, np.flatnonzero(keep), origin)
+            pieces = self._join(blocks, labels[keep], framings, contact, overrules)
         else:
             pieces = [[g] for g in range(len(framings))]
         self._finish(labels, pieces, framings)
         return self
 
-    def _split(self, blocks, labels, framings, contact, ends, paths) -> None:
+    def _split(self, blocks, labels, framings, contact, ends, paths, origin) -> None:
         """Split groups in place (``labels`` and the per-group lists grow)."""
         keep = np.flatnonzero(labels >= 0)
         g = 0
@@ -357,6 +402,7 @@ class ContextRegrouping:
             self.split_.append((g, int((~second).sum()), int(second.sum())))
             labels[members[second]] = len(framings)
             framings.append(framings[g])
+            origin.append(origin[g])
             contact.append(contact[g])  # the group was all one contact (a cannot-link)
 
     def _two_places(self, members: np.ndarray, ends: np.ndarray) -> np.ndarray | None:
@@ -369,22 +415,23 @@ class ContextRegrouping:
             return None
         return second if end_separation(e, second) >= self.end_separation else None
 
-    def _join(self, blocks, own, framings, contact) -> list[list[int]]:
+    def _join(self, blocks, own, framings, contact, overrules) -> list[list[int]]:
         pieces = [[g] for g in range(len(framings))]  # groups in each joined group
         while True:
-            a, b = self._most_mixed(blocks, own, pieces, framings, contact)
+            a, b = self._most_mixed(blocks, own, pieces, framings, contact, overrules)
             if a < 0:
                 return [p for p in pieces if p]
             pieces[a] += pieces[b]
             pieces[b] = []
             own = np.where(own == b, a, own)
 
-    def _most_mixed(self, blocks, own, pieces, framings, contact) -> tuple[int, int]:
+    def _most_mixed(self, blocks, own, pieces, framings, contact, overrules) -> tuple[int, int]:
         """The qualifying pair with the highest mixing in its least mixed channel.
 
         A pair qualifies when it has one framing and one contact, a shared trigger
         and neither piece a trigger of its own (:func:`shared_trigger`,
-        :func:`own_trigger`).
+        :func:`own_trigger`), or instead of the last, movements alike on average
+        (``overrules``: :class:`_Overrule`).
         """
         best, pair = -np.inf, (-1, -1)
         alive = [g for g, p in enumerate(pieces) if p]
@@ -396,7 +443,10 @@ class ContextRegrouping:
                 ia, ib = own == a, own == b
                 m = _mix(blocks, ia, ib)
                 if m > best and shared_trigger(blocks, ia, ib, t):
-                    if not own_trigger(blocks, ia, ib, t):
+                    if not own_trigger(blocks, ia, ib, t) or (
+                        overrules is not None
+                        and overrules(pieces[a], pieces[b], framings[a], ia, ib)
+                    ):
                         best, pair = m, (a, b)
         return pair
 

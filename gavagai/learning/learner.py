@@ -252,8 +252,16 @@ class Learner:
             return labels, framings
         contact = _group_contact(labels, _moved(demos))
         ends = [np.array([s[-1] for s in states_f]) for states_f in states]
+        weights = getattr(self.grouping_, "pair_weights_", None)
         self.regroup_ = copy.deepcopy(self.regroup).fit(
-            contexts, labels, framings, contact, channels, ends, states
+            contexts,
+            labels,
+            framings,
+            contact,
+            channels,
+            ends,
+            states,
+            alike=None if weights is None else weights.block,
         )
         return self.regroup_.labels_, self.regroup_.framings_
 
