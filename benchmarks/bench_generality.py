@@ -7,7 +7,8 @@ one per run, then per learner the mean and 95 % bootstrap interval of ARI, tasks
 recovered, framings right, selection and reproduction success (tasks that ask for
 the same policy scored as one, docs/metrics.md; ``ari_as_written`` without that),
 overall and broken down by response kind, trigger channel and true framing. ``--markdown FILE``
-writes the same as tables (for docs/results.md).
+writes the same as tables (for docs/results.md); ``--tasks FILE`` one JSON line per
+task and learner (its class, the framing its group got, and its four scores).
 
 Run: ``python benchmarks/bench_generality.py [--seeds 1000-1049] [--workers 2]``.
 """
@@ -55,10 +56,13 @@ def task_rows(spec, report: dict) -> list[dict]:
             rep = sec["reproduction"]["per_task"].get(t.name, {})
             rows.append(
                 {
+                    "spec": spec.name,
+                    "task": t.name,
                     "learner": learner,
                     "kind": t.response.kind,
                     "channel": channel(spec, t),
                     "framing": t.framing,
+                    "framed_as": sec["framing"]["predicted"].get(t.name),
                     "recovered": float(sec["grouping"]["per_task"][t.name]),
                     "framing_right": float(bool(sec["framing"]["per_task"].get(t.name))),
                     "selection": sec["selection_per_task"].get(t.name),
@@ -110,6 +114,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="1000-1049")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--markdown", type=Path)
+    ap.add_argument("--tasks", type=Path, help="write one JSON line per task and learner here")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         jobs = []
@@ -162,6 +167,8 @@ def main() -> None:
     print(json.dumps({"breakdown": breakdown}))
     if args.markdown:
         args.markdown.write_text(_markdown(overall, breakdown))
+    if args.tasks:
+        args.tasks.write_text("".join(json.dumps(r) + "\n" for r in rows))
 
 
 if __name__ == "__main__":

@@ -154,7 +154,12 @@ def evaluate_learner(
     L = result.learner
     grouping = metrics.grouping_scores(truth, L.labels_, classes)
     true_framings = {t.name: t.framing for t in spec.tasks}
-    framing = metrics.framing_accuracy(grouping["group_of_task"], L.group_framings_, true_framings)
+    framing = metrics.framing_accuracy(
+        grouping["group_of_task"],
+        L.group_framings_,
+        true_framings,
+        metrics.equivalent_framings(spec.tasks),
+    )
     scored_as = grouping["scored_as"]
     majority = metrics.majority_tasks(L.labels_, [scored_as[t] for t in truth])
     class_of = {label: classes[t] for t, label in scored_as.items()}

@@ -18,6 +18,7 @@ from sklearn.metrics import adjusted_rand_score
 from gavagai.errors import InputError
 from gavagai.evaluation import shapes
 from gavagai.evaluation.metrics import (
+    equivalent_framings,
     framing_accuracy,
     grouping_scores,
     policy_classes,
@@ -293,6 +294,90 @@ def test_framing_accuracy_exact_names_only():
     assert r["predicted"] == {"a": "object", "b": "robot+object", "c": None}
     d = framing_accuracy({"a": 7}, {7: "robot"}, {"a": "robot"})
     assert d["accuracy"] == 1.0
+
+
+def _task(name, framing, response):
+    from types import SimpleNamespace
+
+    return SimpleNamespace(name=name, framing=framing, response=response)
+
+
+def test_equivalent_framings_only_where_the_teacher_is_rotation_symmetric():
+    tasks = [
+        _task("ring", "object", Circle(center=Point("object"))),
+        _task("reach", "start-object", Reach(target=Point("object"))),
+        _task("home", "start-origin", Reach(target=Point("origin"))),
+        _task("home0", "robot", Reach(target=Point("fixed", (0.0, 0.0)))),
+        _task("ring-off", "robot", Circle(center=Point("fixed", (0.3, 0.2)))),
+        _task("box", "object", Square(at=Point("object"))),
+        _task("near", "robot", Reach(target=Point("fixed", (0.01, 0.0)))),
+        _task("own", "start", Circle(center=Point("start"))),
+    ]
+    right = equivalent_framings(tasks)
+    assert right == {
+        "ring": {"object", "start-object"},
+        "reach": {"object", "start-object"},
+        "home": {"robot", "start-origin"},
+        "home0": {"robot", "start-origin"},
+        "ring-off": {"robot"},
+        "box": {"object"},
+        "near": {"robot"},
+        "own": {"start"},
+    }
+    r = framing_accuracy(
+        {t.name: i for i, t in enumerate(tasks)},
+        [
+            "start-object",
+            "object",
+            "robot",
+            "start-origin",
+            "start-origin",
+            "start-object",
+            "start-origin",
+            "start",
+        ],
+        {t.name: t.framing for t in tasks},
+        right,
+    )
+    assert [r["per_task"][t.name] for t in tasks] == [
+        True,
+        True,
+        True,
+        True,
+        False,
+        False,
+        False,
+        True,
+    ]
+
+
+def _rotated_plan_error(response, angle: float, seed: int) -> float:
+    """Largest distance between the plan from a start turned by ``angle`` about the
+    object and the plan from the start, turned the same way (same random draws)."""
+    obj, start = np.array([0.4, 1.2]), np.array([-0.9, -0.6])
+    c, s = np.cos(angle), np.sin(angle)
+    rot = np.array([[c, -s], [s, c]])
+    a = response.plan(start, obj, np.random.default_rng(seed), contact_offset=0.1).points
+    b = response.plan(
+        obj + rot @ (start - obj), obj, np.random.default_rng(seed), contact_offset=0.1
+    )
+    turned = obj + (a - obj) @ rot.T
+    n = min(len(turned), len(b.points))
+    return float(np.max(np.linalg.norm(turned[:n] - b.points[:n], axis=1)))
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(0.3, 6.0), st.integers(0, 10_000))
+def test_a_circle_and_a_reach_at_the_object_turn_with_the_start(angle, seed):
+    """What ``equivalent_framings`` relies on: the teacher's plan from a start
+    turned about the object is its plan turned (within the circle's wobble, whose
+    phases are uniform, and one outline step); a square's is not."""
+    r = 0.5
+    assert _rotated_plan_error(Circle(center=Point("object"), radius=r), angle, seed) < 0.15 * r
+    assert _rotated_plan_error(Reach(target=Point("object")), angle, seed) < 1e-6
+    if 0.5 < angle % (np.pi / 2) < np.pi / 2 - 0.5:
+        box = Square(at=Point("object"), side=1.0)
+        assert _rotated_plan_error(box, angle, seed) > 0.2
 
 
 # ------------------------------------------------------------------ geometry helpers

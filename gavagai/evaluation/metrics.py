@@ -44,6 +44,7 @@ __all__ = [
     "POLYGON",
     "PUSH",
     "REACH",
+    "equivalent_framings",
     "framing_accuracy",
     "grouping_scores",
     "policy_classes",
@@ -250,10 +251,53 @@ def majority_tasks(labels: np.ndarray, truth: Sequence[str]) -> dict[int, str | 
     return out
 
 
+#: A framing centred on a point, and the same framing turned towards the hand
+#: start (its first axis through the start); the point each is centred on.
+ROTATED_PARTNERS: dict[str, tuple[str, str]] = {
+    "object": ("start-object", "object"),
+    "start-object": ("object", "object"),
+    "robot": ("start-origin", "origin"),
+    "start-origin": ("robot", "origin"),
+}
+
+
+def _is_centre(point, ref: str) -> bool:
+    """Whether ``point`` (a response's :class:`Point`) is exactly the named point."""
+    if ref == "origin" and point.ref == "fixed":
+        return tuple(point.xy) == (0.0, 0.0)
+    return point.ref == ref and tuple(point.xy) == (0.0, 0.0)
+
+
+def equivalent_framings(tasks: Sequence) -> dict[str, frozenset[str]]:
+    """Task name -> the framings that are right for it: the true one and, where the
+    teacher proves them the same, its rotated partner.
+
+    A framing and its rotated partner (:data:`ROTATED_PARTNERS`: "object" and
+    "start-object", "robot" and "start-origin") share their origin and differ by a
+    rotation towards the hand start. When the response's demonstrations are
+    unchanged in distribution by any rotation about that origin that turns the
+    start with them (``rotation_symmetric``: a circle centred on it, a reach to
+    it), both framings see the same movements, and both are right. A circle
+    anywhere else, a square (symmetric under quarter turns only) or a reach to a
+    fixed point off the origin keep their one framing.
+    """
+    right = {}
+    for t in tasks:
+        names = {t.framing}
+        partner = ROTATED_PARTNERS.get(t.framing)
+        resp = t.response
+        if partner and resp.rotation_symmetric and resp.anchor_field:
+            if _is_centre(getattr(resp, resp.anchor_field), partner[1]):
+                names.add(partner[0])
+        right[t.name] = frozenset(names)
+    return right
+
+
 def framing_accuracy(
     group_of_task: Mapping[str, int | None],
     group_framings: Sequence[str] | Mapping[int, str],
     true_framings: Mapping[str, str],
+    equivalent: Mapping[str, frozenset[str]] | None = None,
 ) -> dict:
     """Fraction of tasks whose group carries the task's true framing.
 
@@ -265,6 +309,9 @@ def framing_accuracy(
         The framing the learner chose for each group.
     true_framings : mapping task -> framing name
         Ground truth from the spec.
+    equivalent : mapping task -> set of framing names, optional
+        The framings that count as right for a task besides the true one
+        (:func:`equivalent_framings`); None: only the true one.
 
     Returns
     -------
@@ -276,9 +323,10 @@ def framing_accuracy(
 
     Notes
     -----
-    Only an exact name match counts: "robot+object" for a "robot" task is wrong,
-    although it contains the right coordinates, because the learner must then
-    model a policy in twice as many dimensions, half of them irrelevant.
+    Only a name match counts (with the true framing or one of ``equivalent``):
+    "robot+object" for a "robot" task is wrong, although it contains the right
+    coordinates, because the learner must then model a policy in twice as many
+    dimensions, half of them irrelevant.
     """
     per_task: dict[str, bool] = {}
     predicted: dict[str, str | None] = {}
@@ -291,7 +339,8 @@ def framing_accuracy(
             except (IndexError, KeyError):
                 raise bad_argument("group_framings", f"no framing for group {g}") from None
         predicted[task] = name
-        per_task[task] = bool(name is not None and name == truth)
+        right = {truth} | set((equivalent or {}).get(task, ()))
+        per_task[task] = bool(name is not None and name in right)
     n = len(per_task)
     assigned = [t for t, name in predicted.items() if name is not None]
     return {

@@ -213,6 +213,11 @@ class Response:
     anchor_field: ClassVar[str | None] = None
     #: The field named when the response leaves the workspace otherwise.
     size_field: ClassVar[str] = ""
+    #: Whether the teacher's demonstrations are, in distribution, unchanged by a
+    #: rotation about the ``anchor_field`` point that turns the hand start with
+    #: them: then a framing centred on that point and the same framing rotated
+    #: towards the start are equally right (``metrics.equivalent_framings``).
+    rotation_symmetric: ClassVar[bool] = False
 
     def plan(
         self,

@@ -37,6 +37,9 @@ class Circle(ClosedFigure):
     anchor_field: ClassVar[str] = "center"
     size_field: ClassVar[str] = "radius"
     is_round: ClassVar[bool] = True
+    #: Uniform wobble phases, and an entry and approach that depend only on where
+    #: the start lies relative to the circle (``figures.entry_index``).
+    rotation_symmetric: ClassVar[bool] = True
     perimeter_per_size: ClassVar[float] = 2 * np.pi
 
     center: Annotated[Point, PointField(help="Centre.")] = field(

@@ -36,6 +36,8 @@ class Reach(Response):
     thresholds: ClassVar[dict[str, float]] = REACH
     anchor_field: ClassVar[str] = "target"
     size_field: ClassVar[str] = "target"
+    #: A bowed segment from the start to the target, the bow's sign symmetric.
+    rotation_symmetric: ClassVar[bool] = True
 
     target: Annotated[Point, PointField(help="Where the hand goes.")] = field(
         default_factory=lambda: Point("origin")
