@@ -125,6 +125,32 @@ def test_pushing_moves_object_with_hand_and_keeps_it_on_table(env):
     assert tracking_errors(run)["position_rms_mm"] <= 2.0
 
 
+def test_the_pushs_clearance_is_wider_than_where_hand_and_puck_touch(env):
+    """``push.CLEARANCE`` against the model: the hand touches the puck when their
+    centres are the sum of their radii apart."""
+    from gavagai.teacher.kinds.push import CLEARANCE
+
+    size = env.physics.named.model.geom_size
+    radius = [size[g][0] for g in ("hand", "puck")]
+    touch = float(units.to_paper(sum(radius)))
+    assert touch < CLEARANCE - 0.05, touch
+
+
+@pytest.mark.parametrize("start", [(0.5, 1.9), (-1.2, 1.2)])
+def test_a_push_away_from_a_start_ahead_of_the_puck_moves_it_away(env, start):
+    """The teacher's own demonstration, replayed: the puck goes along +y (it went
+    sideways, by the touching distance, before the hand went round it)."""
+    from gavagai.teacher.responses import response_path
+    from gavagai.teacher.spec import Push
+
+    obj = np.array([0.5, 0.5])
+    t, p = response_path(Push(distance=0.5), np.array(start), obj, 0, contact_offset=0.2)
+    env.physics.place(p[0], obj)
+    run = replay(t, p, obj, env=env, object_contact=True)
+    disp = run.object[-1] - obj
+    assert np.degrees(np.arctan2(abs(disp[0]), disp[1])) < 10 and 0.5 < disp[1] < 1.0
+
+
 def test_hovering_hand_crosses_object_without_moving_it(env):
     run = push_run(env, contact=False)
     np.testing.assert_allclose(run.object[-1], [0.5, 0.5], atol=1e-9)

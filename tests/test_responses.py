@@ -257,6 +257,36 @@ def test_push_ends_beyond_the_object_by_the_distance(heading):
     np.testing.assert_allclose(nominal[-1], obj + 0.3 * u, atol=1e-9)
 
 
+#: Starts level with or ahead of an object at (0.5, 0.5), for a push "away" (+y):
+#: in line, beside, far beside, and level with the contact point.
+AHEAD = [(0.5, 1.9), (0.3, 1.6), (-1.2, 1.2), (1.9, 0.35), (0.45, 1.0)]
+
+
+@pytest.mark.parametrize("start", AHEAD)
+def test_a_push_from_ahead_of_the_object_goes_round_it(start):
+    """Straight to behind the object, the hand would knock it sideways (the hand
+    touches the puck 0.36 units from its centre): the way round keeps clear of it
+    until the hand is behind the contact point, then pushes along +y."""
+    from gavagai.teacher.kinds.push import CLEARANCE
+
+    obj, u = np.array([0.5, 0.5]), np.array([0.0, 1.0])
+    for seed in range(4):
+        _t, p = response_path(Push(distance=0.5), np.array(start), obj, seed, contact_offset=0.2)
+        before = (p - obj) @ u > -0.2
+        first_behind = int(np.argmax(~before))
+        gap = np.linalg.norm(p[:first_behind] - obj, axis=1)
+        assert gap.min() > 0.36 + 0.03 and gap.min() > CLEARANCE - 0.06
+        np.testing.assert_allclose(p[-1], obj + 0.3 * u, atol=0.06)
+
+
+def test_a_push_from_behind_goes_straight_to_its_runway():
+    """The way round is only for starts level with the object or ahead of it."""
+    obj = np.array([0.5, 0.5])
+    for start in ([0.5, -1.0], [-1.5, -0.2], START):
+        way = Push(distance=0.5).geometry(np.array(start, float), obj, 0.2)[1]
+        assert len(way) == 2
+
+
 def test_reach_ends_on_target_with_a_bell_shaped_speed():
     r = Reach(target=Point("origin"))
     start = np.array([1.5, 1.8])

@@ -44,6 +44,20 @@ PUSH: dict[str, float] = {
     "progress_max": 2.0,
 }
 
+#: How far (units) the hand's centre stays from the puck's centre on its way round
+#: to behind it: the hand (radius 0.12 units) touches the puck (0.24) at 0.36
+#: (``models/arm.xml``, tested), and smoothing the corners (``sigma`` 0.04) cuts
+#: them by less than the other 0.09.
+CLEARANCE = 0.45
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance from the point ``p`` to the segment from ``a`` to ``b``."""
+    d = b - a
+    t = float(np.clip((p - a) @ d / max(float(d @ d), 1e-18), 0.0, 1.0))
+    return float(np.linalg.norm(a + t * d - p))
+
+
 _DISTANCE_HELP = (
     "How far the hand moves after contact, i.e. how far the object is pushed if it does not slip."
 )
@@ -52,6 +66,37 @@ _HEADING_HELP = (
     'so the push looks alike in the object frame); `"from-start"` is the direction from the '
     "hand start to the object."
 )
+
+
+def _passes_in_front(start, runway, obj, u, contact_offset: float) -> bool:
+    """Whether the straight way from ``start`` to ``runway`` passes within
+    :data:`CLEARANCE` of ``obj`` while level with the contact point or ahead of it
+    (along the heading ``u``): the hand would knock the puck sideways before it is
+    behind it. A way that stays behind the contact point never does."""
+    a_start, a_run = float((start - obj) @ u), float((runway - obj) @ u)
+    if a_start <= -contact_offset:
+        return False
+    stop = runway
+    if a_run < -contact_offset:  # the part of the way that is still in front
+        stop = start + (a_start + contact_offset) / (a_start - a_run) * (runway - start)
+    return _segment_distance(obj, start, stop) < CLEARANCE
+
+
+def _around(start: np.ndarray, obj: np.ndarray, runway: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The way from ``start`` to ``runway`` (behind ``obj`` along the heading ``u``)
+    that keeps :data:`CLEARANCE` from the object: beside it on the start's side,
+    then behind it (a start in line ahead steps aside first). A start within the
+    clearance keeps the straight way."""
+    n = np.array([-u[1], u[0]])
+    along, side = float((start - obj) @ u), float((start - obj) @ n)
+    if max(abs(along), abs(side)) < CLEARANCE:
+        return np.array([start, runway])  # no way round: the hand starts at the puck
+    sign = 1.0 if side >= 0 else -1.0
+    beside_runway = runway + sign * CLEARANCE * n
+    if abs(side) >= CLEARANCE:  # the straight line to beside the runway stays clear
+        return np.array([start, beside_runway, runway])
+    beside_start = obj + along * u + sign * CLEARANCE * n  # in line ahead: step aside first
+    return np.array([start, beside_start, beside_runway, runway])
 
 
 @register_kind
@@ -77,14 +122,18 @@ class Push(Response):
         return d / n if n > 1e-9 else np.array([0.0, 1.0])
 
     def geometry(self, start, object_pos, contact_offset: float, heading_noise=0.0, scale=1.0):
-        """Heading, runway (where the hand lines up), contact and end points."""
+        """Heading, the way to behind the object (from the start to the runway, where
+        the hand lines up), contact and end points."""
         u = rot(heading_noise) @ self.heading_vector(start, object_pos)
         contact = object_pos - contact_offset * u
         # The hand lines up behind the object before touching it, over up to 0.25 units
         # (less when it starts closer, rather than backing up in a hairpin).
         runway = contact - float(np.clip(0.5 * (contact - start) @ u, 0.0, 0.25)) * u
         end = contact + self.distance * scale * u
-        return u, runway, contact, end
+        way = np.array([start, runway])
+        if _passes_in_front(start, runway, object_pos, u, contact_offset):
+            way = _around(start, object_pos, contact - 0.25 * u, u)
+        return u, way, contact, end
 
     def plan(
         self,
@@ -94,20 +143,20 @@ class Push(Response):
         *,
         contact_offset: float,
     ) -> Plan:
-        _u, runway, contact, end = self.geometry(
+        _u, way, contact, end = self.geometry(
             start,
             object_pos,
             contact_offset,
             heading_noise=rng.normal(0.0, ROT_SD),
             scale=rng.uniform(1.0 - SIZE_JITTER, 1.0 + SIZE_JITTER),
         )
-        gap = float(np.linalg.norm(runway - start))
-        a = segment(start, runway, STEP, bow=rng.normal(0.0, 0.05) * gap)
-        b = segment(runway, contact, STEP)
+        gap = float(np.linalg.norm(way[1] - start))
+        legs = [segment(start, way[1], STEP, bow=rng.normal(0.0, 0.05) * gap)]
+        legs += [segment(a, b, STEP) for a, b in zip(way[1:], [*way[2:], contact], strict=True)]
         c = segment(contact, end, STEP)
-        points = np.concatenate([a[:-1], b[:-1], c])
+        points = np.concatenate([leg[:-1] for leg in legs] + [c])
         s = arclength(points)
-        s_contact = s[len(a) + len(b) - 2]
+        s_contact = s[sum(len(leg) - 1 for leg in legs)]
         base = np.where(s < s_contact, 1.0, 0.7)  # pushing is slower than reaching
         base = base * (1.0 - 0.5 * np.exp(-(((s - s_contact) / 0.15) ** 2)))  # slow at contact
         return Plan(
@@ -123,8 +172,8 @@ class Push(Response):
         self, start: np.ndarray, object_pos: np.ndarray, *, contact_offset: float, step: float
     ) -> np.ndarray:
         """The straight line to behind the object, and the push itself."""
-        _, runway, contact, end = self.geometry(start, object_pos, contact_offset)
-        return resample(np.array([start, runway, contact, end]), step)[0]
+        _, way, contact, end = self.geometry(start, object_pos, contact_offset)
+        return resample(np.vstack([way, contact, end]), step)[0]
 
     def judge(self, attempt: Attempt) -> tuple[dict, dict, dict]:
         """Where the object went: its direction and distance against the asked push."""
@@ -166,16 +215,23 @@ class Push(Response):
         out = []
         for a in (-W.ROT_BOUND, 0.0, W.ROT_BOUND):
             ua = u @ rot(a).T
+            na = ua @ rot(np.pi / 2).T
             contact = objects - 0.2 * ua
             runway = contact - 0.25 * ua
             out += [contact, runway, contact + self.distance * (1 + W.SIZE_BOUND) * ua]
             out.append(W.bowed(starts, runway, 4 * 0.05))
+            if self.heading == "away":  # the way round the object (_around), either side
+                ahead = objects + np.sum((starts - objects) * ua, axis=1, keepdims=True) * ua
+                out += [p + sign * CLEARANCE * na for p in (runway, ahead) for sign in (-1, 1)]
         return np.concatenate(out)
 
     def path_length(self, task: Task) -> tuple[float, float]:
         starts, objects = W.paired_points(task)
         gap = float(np.linalg.norm(objects - starts, axis=1).max())
-        return gap + 0.45 + 1.08 * self.distance, 0.25
+        # _around's legs at most, where some start can lie level with the object or ahead
+        ahead = self.heading == "away" and bool(np.any(starts[:, 1] - objects[:, 1] > -0.2))
+        detour = 3 * CLEARANCE if ahead else 0.0
+        return gap + detour + 0.45 + 1.08 * self.distance, 0.25
 
     @classmethod
     def draw(cls, draw: _Draw, lasa_shapes: tuple[str, ...]) -> dict:
