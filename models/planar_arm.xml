@@ -6,7 +6,11 @@
   is reachable with every joint clear of its limit (tests/test_body.py).
   Only the hand touches the puck (contype/conaffinity bit 2); the puck slides on
   x/y slide joints plus a yaw hinge, floating 1 mm above the table so that its
-  friction comes from the joints, not from table penetration.
+  friction comes from the joints, not from table penetration. That friction is
+  viscous (damping, the same on both joints, so the same in every direction):
+  a Coulomb frictionloss per slide joint resists x and y separately, and a push
+  22.5 degrees off an axis slid to the axis (19 degrees off the hand's heading;
+  tests/test_body.py pushes along 16 headings).
 -->
 <mujoco model="gavagai_planar_arm">
   <compiler angle="degree" autolimits="true"/>
@@ -70,8 +74,8 @@
     </body>
 
     <body name="puck" pos="0 0 0.0065">
-      <joint name="puck_x" type="slide" axis="1 0 0" limited="false" damping="0.5" frictionloss="0.02" armature="0"/>
-      <joint name="puck_y" type="slide" axis="0 1 0" limited="false" damping="0.5" frictionloss="0.02" armature="0"/>
+      <joint name="puck_x" type="slide" axis="1 0 0" limited="false" damping="0.5" armature="0"/>
+      <joint name="puck_y" type="slide" axis="0 1 0" limited="false" damping="0.5" armature="0"/>
       <joint name="puck_yaw" type="hinge" axis="0 0 1" limited="false" damping="0.0005" armature="0"/>
       <geom name="puck" type="cylinder" size="0.012 0.0055" mass="0.05" material="puck"
             contype="2" conaffinity="2" condim="3"/>

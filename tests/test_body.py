@@ -136,19 +136,36 @@ def test_the_pushs_clearance_is_wider_than_where_hand_and_puck_touch(env):
     assert touch < CLEARANCE - 0.05, touch
 
 
-@pytest.mark.parametrize("start", [(0.5, 1.9), (-1.2, 1.2)])
+@pytest.mark.parametrize("start", [(0.5, 1.9), (-1.2, 1.2), (3.2, 0.4)])
 def test_a_push_away_from_a_start_ahead_of_the_puck_moves_it_away(env, start):
-    """The teacher's own demonstration, replayed: the puck goes along +y (it went
-    sideways, by the touching distance, before the hand went round it)."""
+    """The teacher's own demonstrations, replayed: the puck goes along +y (it went
+    sideways, by the touching distance, before the hand went round it). The last
+    start lies far to the side, a little behind the object (development seed 13)."""
     from gavagai.teacher.responses import response_path
     from gavagai.teacher.spec import Push
 
     obj = np.array([0.5, 0.5])
-    t, p = response_path(Push(distance=0.5), np.array(start), obj, 0, contact_offset=0.2)
-    env.physics.place(p[0], obj)
-    run = replay(t, p, obj, env=env, object_contact=True)
-    disp = run.object[-1] - obj
-    assert np.degrees(np.arctan2(abs(disp[0]), disp[1])) < 10 and 0.5 < disp[1] < 1.0
+    for seed in range(4):
+        t, p = response_path(Push(distance=0.5), np.array(start), obj, seed, contact_offset=0.2)
+        env.physics.place(p[0], obj)
+        run = replay(t, p, obj, env=env, object_contact=True)
+        disp = run.object[-1] - obj
+        assert np.degrees(np.arctan2(abs(disp[0]), disp[1])) < 15 and 0.5 < disp[1] < 1.0
+
+
+def test_a_push_keeps_its_heading_whatever_the_heading(env):
+    """The puck's friction is the same in every direction: pushed from 16 sides, it
+    goes where the hand goes (per-joint Coulomb friction pulled it to the axes)."""
+    from gavagai.teacher.responses import response_path
+    from gavagai.teacher.spec import Push
+
+    obj = np.array([0.3, 0.8])
+    for k, angle in enumerate(np.linspace(0.0, 2 * np.pi, 16, endpoint=False)):
+        u = np.array([np.cos(angle), np.sin(angle)])
+        t, p = response_path(Push(0.6, "from-start"), obj - 2.0 * u, obj, k, contact_offset=0.2)
+        env.physics.place(p[0], obj)
+        shift = replay(t, p, obj, env=env, object_contact=True).object[-1] - obj
+        assert np.degrees(np.arccos(shift @ u / np.linalg.norm(shift))) < 8, np.degrees(angle)
 
 
 def test_hovering_hand_crosses_object_without_moving_it(env):

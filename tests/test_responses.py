@@ -258,8 +258,9 @@ def test_push_ends_beyond_the_object_by_the_distance(heading):
 
 
 #: Starts level with or ahead of an object at (0.5, 0.5), for a push "away" (+y):
-#: in line, beside, far beside, and level with the contact point.
-AHEAD = [(0.5, 1.9), (0.3, 1.6), (-1.2, 1.2), (1.9, 0.35), (0.45, 1.0)]
+#: in line, beside, far beside, level with the contact point, and far to the side
+#: a little behind it (where the heading's noise decides which side of the line).
+AHEAD = [(0.5, 1.9), (0.3, 1.6), (-1.2, 1.2), (1.9, 0.35), (0.45, 1.0), (3.2, 0.4)]
 
 
 @pytest.mark.parametrize("start", AHEAD)

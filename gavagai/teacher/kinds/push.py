@@ -51,11 +51,12 @@ PUSH: dict[str, float] = {
 CLEARANCE = 0.45
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """Distance from the point ``p`` to the segment from ``a`` to ``b``."""
-    d = b - a
-    t = float(np.clip((p - a) @ d / max(float(d @ d), 1e-18), 0.0, 1.0))
-    return float(np.linalg.norm(a + t * d - p))
+#: Where the way round ends, behind the planned contact (units): the hand comes in
+#: from the side there and turns, and the turn's rounding must be over before it
+#: touches the puck 0.16 units before the planned contact (a runway of 0.25 left
+#: 0.09, and a replayed demonstration of development seed 13 cut the corner into
+#: the puck, pushing it 37 degrees off).
+DETOUR_RUNWAY = 0.5
 
 
 _DISTANCE_HELP = (
@@ -68,18 +69,26 @@ _HEADING_HELP = (
 )
 
 
-def _passes_in_front(start, runway, obj, u, contact_offset: float) -> bool:
-    """Whether the straight way from ``start`` to ``runway`` passes within
-    :data:`CLEARANCE` of ``obj`` while level with the contact point or ahead of it
-    (along the heading ``u``): the hand would knock the puck sideways before it is
-    behind it. A way that stays behind the contact point never does."""
-    a_start, a_run = float((start - obj) @ u), float((runway - obj) @ u)
-    if a_start <= -contact_offset:
+def _knocks(start, runway, obj, u) -> bool:
+    """Whether the straight way from ``start`` to ``runway`` would first meet the
+    object from a side that sends it off the heading ``u`` by more than the push
+    judge allows (``angle_error_max_deg``). Where the way enters the
+    :data:`CLEARANCE` circle round the object, the object would be pushed along
+    the normal there. A way coming in from behind meets it along ``u``; one from
+    the side, or from ahead, knocks it sideways. A start inside the circle
+    keeps the straight way (there is no way round).
+    """
+    d, f = runway - start, start - obj
+    a, b, c = float(d @ d), 2.0 * float(f @ d), float(f @ f) - CLEARANCE**2
+    disc = b * b - 4.0 * a * c
+    if c <= 0.0 or a <= 0.0 or disc < 0.0:
         return False
-    stop = runway
-    if a_run < -contact_offset:  # the part of the way that is still in front
-        stop = start + (a_start + contact_offset) / (a_start - a_run) * (runway - start)
-    return _segment_distance(obj, start, stop) < CLEARANCE
+    t = (-b - math.sqrt(disc)) / (2.0 * a)
+    if not 0.0 <= t <= 1.0:
+        return False
+    normal = obj - (start + t * d)
+    cos = float(normal @ u) / max(float(np.linalg.norm(normal)), 1e-12)
+    return cos < math.cos(math.radians(PUSH["angle_error_max_deg"]))
 
 
 def _around(start: np.ndarray, obj: np.ndarray, runway: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -131,8 +140,8 @@ class Push(Response):
         runway = contact - float(np.clip(0.5 * (contact - start) @ u, 0.0, 0.25)) * u
         end = contact + self.distance * scale * u
         way = np.array([start, runway])
-        if _passes_in_front(start, runway, object_pos, u, contact_offset):
-            way = _around(start, object_pos, contact - 0.25 * u, u)
+        if _knocks(start, runway, object_pos, u):
+            way = _around(start, object_pos, contact - DETOUR_RUNWAY * u, u)
         return u, way, contact, end
 
     def plan(
@@ -222,7 +231,9 @@ class Push(Response):
             out.append(W.bowed(starts, runway, 4 * 0.05))
             if self.heading == "away":  # the way round the object (_around), either side
                 ahead = objects + np.sum((starts - objects) * ua, axis=1, keepdims=True) * ua
-                out += [p + sign * CLEARANCE * na for p in (runway, ahead) for sign in (-1, 1)]
+                back = contact - DETOUR_RUNWAY * ua
+                out += [p + sign * CLEARANCE * na for p in (back, ahead) for sign in (-1, 1)]
+                out.append(back)
         return np.concatenate(out)
 
     def path_length(self, task: Task) -> tuple[float, float]:
@@ -230,7 +241,7 @@ class Push(Response):
         gap = float(np.linalg.norm(objects - starts, axis=1).max())
         # _around's legs at most, where some start can lie level with the object or ahead
         ahead = self.heading == "away" and bool(np.any(starts[:, 1] - objects[:, 1] > -0.2))
-        detour = 3 * CLEARANCE if ahead else 0.0
+        detour = 3 * CLEARANCE + 2 * DETOUR_RUNWAY if ahead else 0.0
         return gap + detour + 0.45 + 1.08 * self.distance, 0.25
 
     @classmethod
