@@ -4,8 +4,8 @@ The default learner differs from the paper's in seven parts (``docs/learners.md`
 perception (prototypes and widths from the demonstrations' own sounds and
 gestures), the similarity's symmetrisation (max instead of min) and its gap
 (``max_gap``), the grouping (agglomerative with a gap test instead of Algorithm 1;
-it alone can see goals and contact, keep cohesive parts apart and adopt a
-left-out demonstration, four more changes), the regrouping by the context
+it alone can see goals, contact and where pushes send the object, keep cohesive
+parts apart and adopt a left-out demonstration, five more changes), the regrouping by the context
 (split and join groups by their contexts and end points; it works on any
 grouping's groups), the selector (shrinkage
 discriminant instead of per-dimension Gaussians) and the policy recipe.
@@ -66,6 +66,7 @@ PAPER = {
     "grouping": False,
     "goals": False,
     "contact": False,
+    "effects": False,
     "cohesion": False,
     "regroup": False,
     "adopt": False,
@@ -75,7 +76,7 @@ PAPER = {
 DEFAULT = dict.fromkeys(PAPER, True)
 #: Changes that exist only with the default grouping (applied with it; adoption
 #: needs its pair similarities).
-INSIDE_GROUPING = ("goals", "contact", "cohesion", "adopt")
+INSIDE_GROUPING = ("goals", "contact", "effects", "cohesion", "adopt")
 
 
 def configurations() -> dict[str, dict[str, bool]]:
@@ -119,6 +120,7 @@ def build(parts: dict[str, bool]):
             contact=parts["contact"],
             regroup=ContextRegrouping() if parts["regroup"] else None,
             adopt=parts["adopt"] and parts["grouping"],
+            effects=parts["effects"] and parts["grouping"],
             random_state=random_state,
         )
 

@@ -54,6 +54,7 @@ def demonstrations(episodes: list[Episode]) -> list[Demonstration]:
                 start=np.asarray(ep.start, float),
                 duration=float(p.t[-1] - p.t[0]),
                 object_moved=float(np.linalg.norm(p.object[-1] - p.object[0])),
+                object_shift=np.asarray(p.object[-1] - p.object[0], float),
             )
         )
     return out

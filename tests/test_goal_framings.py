@@ -231,3 +231,102 @@ def test_a_push_and_a_reach_along_one_heading_stay_apart_by_their_effect():
         without = make_learner("default", s.framings, seed, contact=False).fit(contexts, demos)
         merged_without += not {"reach", "push"} <= set(framing_per_task(without, truth))
     assert merged_without == 5
+
+
+PUSHES = """
+name = "pushes"
+framings = ["robot", "object", "start", "start-object"]
+demos_per_task = 8
+
+[defaults]
+object = { x = [-0.4, 0.4], y = [0.6, 1.0] }
+start = { x = [0.8, 1.8], y = [-1.0, 0.2] }
+
+[[tasks]]
+name = "away"
+speech = "away"
+response = { kind = "push", distance = 0.6, heading = "away" }
+framing = "object"
+
+[[tasks]]
+name = "along"
+speech = "along"
+response = { kind = "push", distance = 0.6, heading = "from-start" }
+framing = "start-object"
+
+[[tasks]]
+name = "stroke"
+speech = "stroke"
+response = { kind = "lasa", shape = "Sshape", size = 1.0 }
+framing = "start"
+"""
+
+
+def push_demos(seed: int):
+    """The teacher's paths, each push having moved the object along its heading."""
+    import tomllib
+
+    s = parse_spec(tomllib.loads(PUSHES), "test_goal_framings.PUSHES")
+    rng = np.random.default_rng(seed)
+    demos, truth = [], []
+    for task in s.tasks:
+        for _ in range(s.demos_per_task):
+            start, obj = task.start.sample(rng), task.object.sample(rng)
+            t, xy = response_path(task.response, start, obj, rng, rate_hz=RATE)
+            vel = np.gradient(xy, 1.0 / RATE, axis=0)
+            shift = np.zeros(2)
+            if task.response.kind == "push":
+                shift = task.response.distance * task.response.heading_vector(start, obj)
+            moved = float(np.linalg.norm(shift))
+            demos.append(Demonstration(xy, vel, obj, start, float(t[-1] - t[0]), moved, shift))
+            truth.append(task.name)
+    return s, demos, np.array(truth)
+
+
+def test_groups_of_pushes_keep_the_framing_in_which_their_pushes_agree():
+    """Starts to one side of the object (seeds 0-3): pushed "away", the object goes
+    the same way in the object frame and not in the start-object one; pushed from
+    the start, the other way round. Every group of one push (the grouping may split
+    "away" by the way its hand goes round the object) keeps its push's framing."""
+    for seed in range(4):
+        s, demos, truth = push_demos(seed)
+        learner = make_learner("default", s.framings, seed).fit(np.zeros((len(demos), 1)), demos)
+        true = {t.name: t.framing for t in s.tasks}
+        for g in range(learner.n_groups_):
+            tasks = set(truth[learner.labels_ == g])
+            if len(tasks) == 1:
+                assert learner.group_framings_[g] == true[tasks.pop()], (seed, g)
+
+
+@pytest.mark.slow
+def test_a_push_away_takes_the_object_framing_by_its_effect_end_to_end():
+    """Development seed 14 of ``gavagai generate``: 3-push ("away", triggered by a
+    word) is grouped whole, and its approach from the start agrees best in the
+    start-object framing; where it sends the object agrees only in the object one."""
+    from gavagai.experiment import collect, gesture_prototype_episode, learn, speech_episode
+    from gavagai.teacher.generate import random_spec
+
+    spec = random_spec(14)
+    data = collect(spec)
+    args = (spec, data.demos, data.tests, "default", speech_episode(spec))
+    push = np.array([ep.task == "3-push" for ep in data.demos])
+    for effects, framing in ((True, "object"), (False, "start-object")):
+        learner = learn(*args, gesture_prototype_episode(spec), effects=effects).learner
+        (g,) = set(learner.labels_[push])
+        assert g >= 0 and learner.group_framings_[g] == framing, effects
+
+
+def test_effect_candidates_closed_form():
+    """Unit shift directions' RMS spread about their mean, per framing; kept within
+    ``1 / theta`` of the smallest."""
+    from gavagai.learning.grouping import _effect_candidates
+
+    same = np.tile([0.0, 2.0], (4, 1))
+    turned = np.array([[0.0, 1.0], [1.0, 0.0], [0.0, 1.0], [1.0, 0.0]])  # spread sqrt(2)/2
+    slight = np.array([[0.0, 1.0], [0.1, 1.0], [0.0, 1.0], [-0.1, 1.0]])
+    np.testing.assert_array_equal(
+        _effect_candidates([same, turned, slight], np.arange(4), 0.5), [True, False, False]
+    )
+    np.testing.assert_array_equal(
+        _effect_candidates([turned, slight], np.arange(4), 0.5), [False, True]
+    )

@@ -518,6 +518,15 @@ class DefaultGrouping:
     standard error counts as tied. Groups of two cannot be jackknifed and take
     the best kept framing outright.
 
+    A group that moves the object (``fit(..., moved=..., shifts=...)``) first
+    keeps only the framings in which the directions of its pushes agree
+    (:func:`_effect_candidates`): a push is defined by where it sends the
+    object, while its hand's approach from varying starts agrees best in a frame
+    turned towards the start. A push "away" (+y) agrees exactly in every
+    translation framing and a push from the start in start-object; the tracks'
+    and the similarities' choice is then made among those kept (when none of
+    the track-kept framings is kept, among the effect-kept ones).
+
     The p-values of the gap test treat the pair similarities as independent,
     which they are not (pairs share demonstrations); ``alpha`` is therefore a
     calibrated convention rather than an exact error rate.
@@ -560,6 +569,7 @@ class DefaultGrouping:
         *,
         tracks: list[np.ndarray] | None = None,
         moved: np.ndarray | None = None,
+        shifts: list[np.ndarray] | None = None,
     ) -> DefaultGrouping:
         """Group the demonstrations of the distance tensor ``Delta`` (F, N, N).
 
@@ -575,6 +585,11 @@ class DefaultGrouping:
         together: policy similarity compares the hand's directions only, and a
         reach to the object and a push along the same heading look alike while
         their effects differ (see the class Notes).
+
+        ``shifts`` (optional, with ``moved``): per framing, an array (N, 2) of
+        where each demonstration moved the object, along the framing's axes. A
+        group that moves the object keeps only the framings in which the
+        directions of its pushes agree (see the class Notes).
         """
         delta = _check_delta(Delta)
         n_f, n, _ = delta.shape
@@ -598,7 +613,10 @@ class DefaultGrouping:
         self.n_groups_ = len(groups)
         groups = sorted(groups, key=lambda g: int(np.min(g)))
         self.pair_weights_ = weights
-        self._choose_framings(groups, complexity, tracks)
+        effects = None
+        if shifts is not None and moved is not None:
+            effects = (np.asarray(moved, bool), [np.asarray(x, float) for x in shifts])
+        self._choose_framings(groups, complexity, tracks, effects)
         return self
 
     @property
@@ -606,7 +624,9 @@ class DefaultGrouping:
         """(F, N, N) float64 pair similarities in input order (class Attributes)."""
         return self.pair_weights_.tensor()
 
-    def _choose_framings(self, groups: list[np.ndarray], complexity: np.ndarray, tracks) -> None:
+    def _choose_framings(
+        self, groups: list[np.ndarray], complexity: np.ndarray, tracks, effects=None
+    ) -> None:
         """``framings_``, ``framing_evidence_`` and ``track_error_`` (see class Notes)."""
         weights = self.pair_weights_
         n_f = len(weights.beta)
@@ -618,6 +638,9 @@ class DefaultGrouping:
             fits = np.ones(n_f, dtype=bool)
             if tracks is not None:
                 track_error[g], fits = _track_candidates(tracks, members, self.theta)
+            if effects is not None and effects[0][members].mean() > 0.5:
+                agree = _effect_candidates(effects[1], members[effects[0][members]], self.theta)
+                fits = fits & agree if (fits & agree).any() else agree
             sub = weights.members(members)
             evidence[g], framings[g] = self._framing(sub, complexity, fits)
         self.framing_evidence_ = evidence
@@ -824,6 +847,23 @@ def _track_candidates(tracks: list[np.ndarray], members: np.ndarray, theta: floa
         per_member.append(min(parts, key=lambda e: float(e.mean())))
     error = np.array(per_member).mean(axis=1)  # (F,)
     return error, error <= error.min() / theta
+
+
+def _effect_candidates(shifts: list[np.ndarray], members: np.ndarray, theta: float) -> np.ndarray:
+    """Per framing, whether the directions in which ``members`` moved the object
+    agree in it about as well as in the framing where they agree best.
+
+    The spread of a framing is the RMS distance of the members' unit shift
+    directions from their mean; a framing is kept unless its spread is more than
+    ``1 / theta`` times the smallest (the ratio of :func:`_track_candidates`).
+    Translations leave a shift as it is, so only a rotated framing can differ.
+    """
+    spread = np.zeros(len(shifts))
+    for f, x in enumerate(shifts):
+        d = x[members]
+        u = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+        spread[f] = np.sqrt(np.mean(np.sum((u - u.mean(0)) ** 2, axis=1)))
+    return spread <= spread.min() / theta + 1e-9
 
 
 def _spread(x: np.ndarray) -> float:

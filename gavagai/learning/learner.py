@@ -34,7 +34,8 @@ class Demonstration:
 
     ``hand``/``velocity`` (T, 2) robot frame, paper units; ``object0``/``start``
     the context positions the framings are built on; ``duration`` in seconds;
-    ``object_moved`` how far the object travelled during the demonstration.
+    ``object_moved`` how far the object travelled during the demonstration, and
+    ``object_shift`` (2,) its last minus its first position (None: not observed).
     """
 
     hand: np.ndarray
@@ -43,6 +44,7 @@ class Demonstration:
     start: np.ndarray
     duration: float
     object_moved: float = 0.0
+    object_shift: np.ndarray | None = None
 
 
 #: Moments at which a demonstration's track is sampled for the framing choice.
@@ -143,6 +145,10 @@ class Learner:
         A :class:`DefaultGrouping` also sees each demonstration's framed track
         (where its movement goes and converges) when choosing framings;
         ``False`` only to measure what that does.
+    effects : bool
+        A :class:`DefaultGrouping` also sees where each demonstration moved the
+        object (``object_shift``, along each framing's axes): a group that moves
+        it keeps only the framings in which the directions of its pushes agree.
     contact : bool
         A :class:`DefaultGrouping` never groups a demonstration that moved the
         object (by more than :data:`CONTACT_DISPLACEMENT`) with one that did not.
@@ -183,6 +189,7 @@ class Learner:
         contact: bool = True,
         regroup: ContextRegrouping | None = None,
         adopt: bool = False,
+        effects: bool = False,
         random_state=None,
     ) -> None:
         self.framings = tuple(framings)
@@ -194,6 +201,7 @@ class Learner:
         self.contact = contact
         self.regroup = regroup
         self.adopt = adopt
+        self.effects = effects
         self.random_state = random_state
 
     # -- learning -----------------------------------------------------------
@@ -304,7 +312,25 @@ class Learner:
             tracks = [np.stack([framed_track(x, v[i]) for i, x in enumerate(s)]) for s in states]
         if self.contact:
             moved = _moved(demos)
-        return grouping.fit(self.delta_, tracks=tracks, moved=moved)
+        return grouping.fit(self.delta_, tracks=tracks, moved=moved, shifts=self._shifts(demos))
+
+    def _shifts(self, demos) -> list[np.ndarray] | None:
+        """Per framing, each demonstration's object shift along the framing's axes
+        (N, 2), for the effect's direction (``DefaultGrouping.fit``); None when
+        ``effects`` is off or no demonstration says where the object went."""
+        if not self.effects or all(d.object_shift is None for d in demos):
+            return None
+        out = []
+        for name in self.framings:
+            f = get_framing(name)
+            rows = [
+                np.zeros(2)
+                if d.object_shift is None
+                else f.velocities(np.asarray(d.object_shift, float)[None], d.object0, d.start)[0]
+                for d in demos
+            ]
+            out.append(np.array(rows)[:, :2])
+        return out
 
     def _fit_policies(self, demos, states, vels) -> None:
         recipe = self.policy or PolicyRecipe()

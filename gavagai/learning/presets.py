@@ -155,6 +155,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     end_separation: float = 5.0,
     split_min_part: int = 3,
     adopt: bool = True,
+    effects: bool = True,
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
     paper's policy recipe on the same groups, to measure that stage alone; see
@@ -191,6 +192,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
             else None
         ),
         adopt=adopt,
+        effects=effects,
         random_state=random_state,
     )
 
