@@ -46,8 +46,8 @@ PUSH: dict[str, float] = {
 
 #: How far (units) the hand's centre stays from the puck's centre on its way round
 #: to behind it: the hand (radius 0.12 units) touches the puck (0.24) at 0.36
-#: (``models/arm.xml``, tested), and smoothing the corners (``sigma`` 0.04) cuts
-#: them by less than the other 0.09.
+#: (``models/planar_arm.xml``, tested in tests/test_body.py), and smoothing the
+#: corners (``sigma`` 0.04) cuts them by less than the other 0.09.
 CLEARANCE = 0.45
 
 
@@ -180,7 +180,7 @@ class Push(Response):
     def nominal(
         self, start: np.ndarray, object_pos: np.ndarray, *, contact_offset: float, step: float
     ) -> np.ndarray:
-        """The straight line to behind the object, and the push itself."""
+        """The way to behind the object (round it where needed), and the push itself."""
         _, way, contact, end = self.geometry(start, object_pos, contact_offset)
         return resample(np.vstack([way, contact, end]), step)[0]
 
@@ -239,9 +239,11 @@ class Push(Response):
     def path_length(self, task: Task) -> tuple[float, float]:
         starts, objects = W.paired_points(task)
         gap = float(np.linalg.norm(objects - starts, axis=1).max())
-        # _around's legs at most, where some start can lie level with the object or ahead
-        ahead = self.heading == "away" and bool(np.any(starts[:, 1] - objects[:, 1] > -0.2))
-        detour = 3 * CLEARANCE + 2 * DETOUR_RUNWAY if ahead else 0.0
+        # _around's legs at most, where some pair of the regions' anchors goes round
+        way_round = any(
+            len(self.geometry(a, b, 0.2)[1]) > 2 for a, b in zip(starts, objects, strict=True)
+        )
+        detour = 3 * CLEARANCE + 2 * DETOUR_RUNWAY if way_round else 0.0
         return gap + detour + 0.45 + 1.08 * self.distance, 0.25
 
     @classmethod
