@@ -330,3 +330,14 @@ def test_effect_candidates_closed_form():
     np.testing.assert_array_equal(
         _effect_candidates([turned, slight], np.arange(4), 0.5), [False, True]
     )
+
+
+def test_shifts_of_the_wrong_shape_are_refused():
+    from gavagai.learning.grouping import DefaultGrouping
+
+    delta = np.ones((2, 4, 4)) - np.eye(4)
+    moved = np.ones(4, bool)
+    with pytest.raises(ValueError, match="shifts"):
+        DefaultGrouping().fit(delta, moved=moved, shifts=[np.zeros((4, 2))])
+    with pytest.raises(ValueError, match=r"shifts\[1\]"):
+        DefaultGrouping().fit(delta, moved=moved, shifts=[np.zeros((4, 2)), np.zeros((3, 2))])

@@ -242,15 +242,16 @@ def off_path(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) 
 #: share a trigger (by coincidence: every other group is triggered in that
 #: channel), none has a mean cross-pair similarity above 0 (largest -0.05); of the
 #: 12 pairs of one task's pieces that a trigger of their own kept apart, 6 share a
-#: trigger, and 3 of those are alike (0.07, 0.51, 0.56): seeds 47, 48, 76.
-ALIKE_OVERRULES = "mean cross-pair similarity > 0"
+#: trigger, and 3 of those are alike (0.07, 0.51, 0.56): seeds 47, 48, 76. 0 is
+#: the grouping's own line for "clearly alike" (a positive mean ``w``), not a fit.
+ALIKE_OVERRULES = 0.0
 
 
 class _Overrule:
     """Whether two pieces' movements are alike enough to overrule a trigger of
-    their own (:data:`ALIKE_OVERRULES`): their mean cross-pair similarity ``w_f``
-    is above 0. Never for pieces of one of the grouping's groups: a split is not
-    joined back.
+    their own: their mean cross-pair similarity ``w_f`` is above
+    :data:`ALIKE_OVERRULES`. Never for pieces of one of the grouping's groups: a
+    split is not joined back.
 
     ``alike(f, rows, cols)`` takes input numbering; ``rows`` maps the grouped
     demonstrations (the masks' numbering) to it; ``origin[g]`` is the grouping's
@@ -264,7 +265,7 @@ class _Overrule:
         if {self.origin[g] for g in piece_a} & {self.origin[g] for g in piece_b}:
             return False
         w = self.alike(f, self.rows[np.flatnonzero(a)], self.rows[np.flatnonzero(b)])
-        return bool(np.mean(w) > 0.0)
+        return bool(np.mean(w) > ALIKE_OVERRULES)
 
 
 class ContextRegrouping:

@@ -615,7 +615,7 @@ class DefaultGrouping:
         self.pair_weights_ = weights
         effects = None
         if shifts is not None and moved is not None:
-            effects = (np.asarray(moved, bool), [np.asarray(x, float) for x in shifts])
+            effects = (np.asarray(moved, bool), _check_shifts(shifts, n_f, n))
         self._choose_framings(groups, complexity, tracks, effects)
         return self
 
@@ -782,6 +782,17 @@ def _check_tracks(tracks, n_f: int, n: int) -> list[np.ndarray] | None:
         if not np.all(np.isfinite(a)):
             raise ValueError(f"tracks[{f}]: must be finite")
         out.append(a)
+    return out
+
+
+def _check_shifts(shifts, n_f: int, n: int) -> list[np.ndarray]:
+    """Object shifts as F finite arrays (N, 2)."""
+    if len(shifts) != n_f:
+        raise ValueError(f"shifts: need one array per framing ({n_f}), got {len(shifts)}")
+    out = [np.asarray(x, dtype=float) for x in shifts]
+    for f, a in enumerate(out):
+        if a.shape != (n, 2) or not np.all(np.isfinite(a)):
+            raise ValueError(f"shifts[{f}]: expected a finite ({n}, 2) array, got {a.shape}")
     return out
 
 
