@@ -352,8 +352,12 @@ def test_equivalent_framings_only_where_the_teacher_is_rotation_symmetric():
 
 
 def _rotated_plan_error(response, angle: float, seed: int) -> float:
-    """Largest distance between the plan from a start turned by ``angle`` about the
-    object and the plan from the start, turned the same way (same random draws)."""
+    """How far apart (largest distance from a point of one to the other, both ways)
+    the plan from a start turned by ``angle`` about the object and the plan from the
+    start, turned the same way, lie (same random draws). As point sets: the two
+    plans sample their paths differently."""
+    from scipy.spatial import cKDTree
+
     obj, start = np.array([0.4, 1.2]), np.array([-0.9, -0.6])
     c, s = np.cos(angle), np.sin(angle)
     rot = np.array([[c, -s], [s, c]])
@@ -362,22 +366,28 @@ def _rotated_plan_error(response, angle: float, seed: int) -> float:
         obj + rot @ (start - obj), obj, np.random.default_rng(seed), contact_offset=0.1
     )
     turned = obj + (a - obj) @ rot.T
-    n = min(len(turned), len(b.points))
-    return float(np.max(np.linalg.norm(turned[:n] - b.points[:n], axis=1)))
+    return max(cKDTree(b.points).query(turned)[0].max(), cKDTree(turned).query(b.points)[0].max())
 
 
-@settings(max_examples=20, deadline=None)
-@given(st.floats(0.3, 6.0), st.integers(0, 10_000))
-def test_a_circle_and_a_reach_at_the_object_turn_with_the_start(angle, seed):
-    """What ``equivalent_framings`` relies on: the teacher's plan from a start
-    turned about the object is its plan turned (within the circle's wobble, whose
-    phases are uniform, and one outline step); a square's is not."""
+def test_a_circle_and_a_reach_at_the_object_turn_with_the_start():
+    """What ``equivalent_framings`` relies on, on a fixed grid (seeds 0-9, 12 turns):
+    the teacher's plan from a start turned about the object is its plan turned,
+    within the circle's wobble (its phases are uniform, but the same draws put them
+    at the same world angles: largest 0.049 units at r = 0.5) and exactly for a
+    reach; a square's (0.25 or more) and an off-centre circle's (0.28) are not."""
     r = 0.5
-    assert _rotated_plan_error(Circle(center=Point("object"), radius=r), angle, seed) < 0.15 * r
-    assert _rotated_plan_error(Reach(target=Point("object")), angle, seed) < 1e-6
-    if 0.5 < angle % (np.pi / 2) < np.pi / 2 - 0.5:
-        box = Square(at=Point("object"), side=1.0)
-        assert _rotated_plan_error(box, angle, seed) > 0.2
+    for seed in range(10):
+        for angle in np.linspace(0.3, 6.0, 12):
+            assert (
+                _rotated_plan_error(Circle(center=Point("object"), radius=r), angle, seed)
+                < 0.15 * r
+            )
+            assert _rotated_plan_error(Reach(target=Point("object")), angle, seed) < 1e-9
+            off = Circle(center=Point("fixed", (0.3, 0.2)), radius=r)
+            assert _rotated_plan_error(off, angle, seed) > 0.2
+            if 0.5 < angle % (np.pi / 2) < np.pi / 2 - 0.5:
+                box = Square(at=Point("object"), side=1.0)
+                assert _rotated_plan_error(box, angle, seed) > 0.2
 
 
 # ------------------------------------------------------------------ geometry helpers
