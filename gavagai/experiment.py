@@ -46,6 +46,7 @@ def demonstrations(episodes: list[Episode]) -> list[Demonstration]:
     out = []
     for ep in episodes:
         p = ep.perceived
+        shift = np.asarray(p.object[-1] - p.object[0], float)
         out.append(
             Demonstration(
                 hand=p.hand,
@@ -53,8 +54,8 @@ def demonstrations(episodes: list[Episode]) -> list[Demonstration]:
                 object0=np.asarray(ep.object, float),
                 start=np.asarray(ep.start, float),
                 duration=float(p.t[-1] - p.t[0]),
-                object_moved=float(np.linalg.norm(p.object[-1] - p.object[0])),
-                object_shift=np.asarray(p.object[-1] - p.object[0], float),
+                object_moved=float(np.linalg.norm(shift)),
+                object_shift=shift,
             )
         )
     return out

@@ -200,22 +200,32 @@ framing = "start"
 """
 
 
-def alike_demos(seed: int):
-    """The teacher's paths; a push moved the object by its distance, a reach did not."""
+def _pushing_demos(text: str, name: str, seed: int, shifts: bool):
+    """The teacher's paths of spec ``text``; a push moved the object by its distance
+    (along its heading, given as ``object_shift`` when ``shifts``), the rest did not."""
     import tomllib
 
-    s = parse_spec(tomllib.loads(ALIKE), "test_goal_framings.ALIKE")
+    s = parse_spec(tomllib.loads(text), f"test_goal_framings.{name}")
     rng = np.random.default_rng(seed)
     demos, truth = [], []
     for task in s.tasks:
-        moved = task.response.distance if task.name == "push" else 0.0
+        push = task.response.kind == "push"
         for _ in range(s.demos_per_task):
             start, obj = task.start.sample(rng), task.object.sample(rng)
             t, xy = response_path(task.response, start, obj, rng, rate_hz=RATE)
             vel = np.gradient(xy, 1.0 / RATE, axis=0)
-            demos.append(Demonstration(xy, vel, obj, start, float(t[-1] - t[0]), moved))
+            moved = task.response.distance if push else 0.0
+            shift = None
+            if shifts:
+                shift = moved * task.response.heading_vector(start, obj) if push else np.zeros(2)
+            demos.append(Demonstration(xy, vel, obj, start, float(t[-1] - t[0]), moved, shift))
             truth.append(task.name)
     return s, demos, np.array(truth)
+
+
+def alike_demos(seed: int):
+    """The teacher's paths; a push moved the object by its distance, a reach did not."""
+    return _pushing_demos(ALIKE, "ALIKE", seed, shifts=False)
 
 
 def test_a_push_and_a_reach_along_one_heading_stay_apart_by_their_effect():
@@ -264,23 +274,7 @@ framing = "start"
 
 def push_demos(seed: int):
     """The teacher's paths, each push having moved the object along its heading."""
-    import tomllib
-
-    s = parse_spec(tomllib.loads(PUSHES), "test_goal_framings.PUSHES")
-    rng = np.random.default_rng(seed)
-    demos, truth = [], []
-    for task in s.tasks:
-        for _ in range(s.demos_per_task):
-            start, obj = task.start.sample(rng), task.object.sample(rng)
-            t, xy = response_path(task.response, start, obj, rng, rate_hz=RATE)
-            vel = np.gradient(xy, 1.0 / RATE, axis=0)
-            shift = np.zeros(2)
-            if task.response.kind == "push":
-                shift = task.response.distance * task.response.heading_vector(start, obj)
-            moved = float(np.linalg.norm(shift))
-            demos.append(Demonstration(xy, vel, obj, start, float(t[-1] - t[0]), moved, shift))
-            truth.append(task.name)
-    return s, demos, np.array(truth)
+    return _pushing_demos(PUSHES, "PUSHES", seed, shifts=True)
 
 
 def test_groups_of_pushes_keep_the_framing_in_which_their_pushes_agree():
