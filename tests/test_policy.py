@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
@@ -52,3 +54,105 @@ def test_a_hand_on_the_outermost_demonstration_is_led_inside_the_data(n):
         hand = hand + 0.01 * policy.velocity(hand, zero, zero)
     assert hand[0] > 1.0  # it went along the lines
     assert hand[1] < 0.1 - 0.5 * policy.tube_  # and into them, off the edge
+
+
+def _square(side: float, speed: float, laps: int = 2) -> np.ndarray:
+    """A square from (0, 0), counter-clockwise, sampled every ``DT`` at ``speed``."""
+    corners = np.array([[0, 0], [side, 0], [side, side], [0, side], [0, 0]], float)
+    loop = np.concatenate([np.linspace(a, b, 200, endpoint=False) for a, b in pairwise(corners)])
+    path = np.concatenate([loop] * laps + [loop[:1]])
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    t = np.arange(0.0, s[-1], speed * DT)
+    return np.c_[np.interp(t, s, path[:, 0]), np.interp(t, s, path[:, 1])]
+
+
+def test_the_midpoint_command_is_the_velocity_half_a_period_ahead():
+    states = _lines(5)
+    velocities = [np.gradient(s, DT, axis=0) for s in states]
+    durations = [len(s) * DT for s in states]
+    policy = PolicyRecipe(hold="midpoint").build(states, velocities, "robot", durations, 0)[0]
+    hand, zero, period = np.array([0.7, 0.04]), np.zeros(2), 0.05
+    ahead = hand + 0.5 * period * policy.velocity(hand, zero, zero)
+    np.testing.assert_array_equal(
+        policy.command(hand, zero, zero, period), policy.velocity(ahead, zero, zero)
+    )
+    policy.hold = "start"
+    np.testing.assert_array_equal(
+        policy.command(hand, zero, zero, period), policy.velocity(hand, zero, zero)
+    )
+    assert PolicyRecipe.paper().hold == "start" and PolicyRecipe().hold == "midpoint"
+    with pytest.raises(ValueError, match="hold"):
+        PolicyRecipe(hold="end")
+
+
+def test_a_closed_figure_held_at_20_hz_keeps_its_size_with_the_midpoint_rule():
+    """Euler's rule (the command taken where the hand is and held for the period)
+    spirals out of a turning field: experiment 1's small square at 20 Hz was drawn
+    0.08 units too large (seed 2, every test failed; docs/learners.md "Policies")."""
+    states = [_square(0.5 * k, 0.9) for k in (0.96, 1.0, 1.04)]  # edges 0.48-0.52
+    velocities = [np.gradient(s, DT, axis=0) for s in states]
+    durations = [len(s) * DT for s in states]
+    period, zero = 0.05, np.zeros(2)
+    reach = {}
+    for hold in ("start", "midpoint"):
+        policy = PolicyRecipe(hold=hold).build(states, velocities, "robot", durations, 0)[0]
+        hand, path = np.zeros(2), []
+        for _ in range(int(8.0 / period)):  # about three laps
+            hand = hand + period * policy.command(hand, zero, zero, period)
+            path.append(hand)
+        late = np.array(path[len(path) // 2 :])
+        # How far the late laps leave the demonstrations' envelope, outwards.
+        reach[hold] = max(-late.min(), late.max() - 0.52)
+    assert reach["midpoint"] < 0.01  # on the demonstrations (measured 0.002)
+    assert reach["start"] > 0.02  # Euler's: outside them (measured 0.03)
+
+
+def test_a_reproduction_lasts_as_long_as_the_member_that_started_nearest_it():
+    """Reaches from near and far starts: the median duration cut the far ones
+    before they arrived (development seed 76: 0 of 4 reaches rested at the origin)."""
+    starts = [np.array([r, 0.0]) for r in (0.3, 0.4, 0.5, 1.2)]
+    states = [np.linspace(s, [0.0, 0.0], int(100 * np.linalg.norm(s))) for s in starts]
+    velocities = [np.gradient(s, DT, axis=0) for s in states]
+    durations = [len(s) * DT for s in states]  # 0.6 to 2.4 s
+    recipe = PolicyRecipe()
+    policy, typical = recipe.build(states, velocities, "robot", durations, 0)
+    assert typical == pytest.approx(np.median(durations) * recipe.duration_margin)
+    zero = np.zeros(2)
+    far = policy.duration(np.array([1.1, 0.05]), zero, typical)
+    assert far == pytest.approx(durations[3] * recipe.duration_margin)
+    # Never shorter than the typical: a near start keeps it.
+    assert policy.duration(np.array([0.3, 0.0]), zero, typical) == typical
+    paper = PolicyRecipe.paper().build(states, velocities, "robot", durations, 0)[0]
+    assert paper.timing_ is None and paper.duration(starts[3], zero, 1.5) == 1.5
+    with pytest.raises(ValueError, match="timing"):
+        PolicyRecipe(timing="longest")
+
+
+def test_a_hand_past_the_end_of_the_data_is_pulled_back_along_its_motion():
+    """The spring acts across the motion; behind the hand and off the data it also
+    acts along it, in proportion to how far off (a LASA stroke crept 0.1 units past
+    its end, development seed 22)."""
+    states = _lines(5, spread=0.02)
+    policy = _policy(states)
+    zero, tube = np.zeros(2), policy.tube_
+    end = states[0][-1, 0]
+    hand = np.array([end + 0.8 * tube, 0.0])  # past the end, within the tube
+    s = hand[None]
+    v = policy.regressor.predict(s)[0]
+    d = float(policy._tree.query(hand)[0])
+    centre = policy._centre(hand, d)
+    t = v / np.linalg.norm(v)
+    along = centre @ t
+    assert along < 0 and d < tube  # the data's middle is behind the hand
+    keep = d / tube
+    expected = v + policy.spring * (centre - (1 - keep) * along * t)
+    np.testing.assert_allclose(policy.velocity(hand, zero, zero), expected, atol=1e-12)
+    # Ahead of the hand, the pull along the motion is left out as before.
+    hand = np.array([-0.5 * tube, 0.0])  # before the start: the data lie ahead
+    v = policy.regressor.predict(hand[None])[0]
+    t = v / np.linalg.norm(v)
+    c = policy._centre(hand, float(policy._tree.query(hand)[0]))
+    assert c @ t > 0
+    np.testing.assert_allclose(
+        policy.velocity(hand, zero, zero), v + policy.spring * (c - (c @ t) * t), atol=1e-12
+    )

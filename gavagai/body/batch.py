@@ -33,7 +33,8 @@ class Replay:
 
 @dataclass(frozen=True)
 class Drive:
-    """A closed-loop run of ``policy.velocity(hand, obj, start)`` (a reproduction)."""
+    """A closed-loop run of ``policy.command(hand, obj, start, period)`` (a reproduction):
+    the hand velocity to hold for one control period."""
 
     policy: Any
     start: np.ndarray
@@ -47,9 +48,10 @@ def run_one(job: Replay | Drive, env: ArmEnvironment) -> BodyRun:
     if isinstance(job, Replay):
         return replay(job.times, job.positions, job.obj, env=env, object_contact=job.object_contact)
     policy, obj, start = job.policy, job.obj, job.start
+    period = env.control_timestep()
 
     def act(obs: dict) -> np.ndarray:
-        return policy.velocity(obs["hand_position"], obj, start)
+        return policy.command(obs["hand_position"], obj, start, period)
 
     return closed_loop(act, start, obj, job.duration, env=env, object_contact=job.object_contact)
 

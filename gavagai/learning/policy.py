@@ -20,6 +20,9 @@ from gavagai.perception.framings import get_framing, is_builtin
 #: hand touched it: the group's reproductions then lower the hand to the object.
 CONTACT_DISPLACEMENT = 0.05
 
+#: How a reproduction's length is chosen (:attr:`PolicyRecipe.timing`).
+TIMINGS = ("nearest-start", "median")
+
 
 class GroupPolicy:
     """ILO-GMR policy of one group in its framing: hand position -> hand velocity.
@@ -38,9 +41,19 @@ class GroupPolicy:
     after lap; the paper's triangle drifting inwards); beyond the tube the command
     blends, over two more tube radii, into a move towards the nearest
     demonstrated state at the demonstrations' median speed.
+
+    The body holds each command for one control period (:meth:`command`). With
+    ``hold="midpoint"`` (the default learner) the command is the velocity at the
+    middle of the step it will drive, as the explicit midpoint rule integrates
+    ``dx/dt = v(x)``; ``hold="start"`` (the paper's reading) takes it where the
+    hand is, which is Euler's rule, and a rotating field integrated by Euler
+    spirals outwards: at 20 Hz it drew experiment 1's small square 0.08 units too
+    large (seed 2, every test failed; ``docs/learners.md``, "Policies").
     """
 
     spring = 3.0
+    #: How :meth:`command` turns the field into one period's command.
+    HOLDS = ("start", "midpoint")
 
     def __init__(
         self,
@@ -48,7 +61,14 @@ class GroupPolicy:
         framing: str,
         states: Sequence[np.ndarray] | None = None,
         velocities: Sequence[np.ndarray] | None = None,
+        hold: str = "start",
     ) -> None:
+        if hold not in self.HOLDS:
+            raise ValueError(f"hold must be one of {self.HOLDS}, got {hold!r}")
+        self.hold = hold
+        #: (framed starts (m, d), durations (m,)) of the members, with the margin
+        #: (:attr:`PolicyRecipe.timing`); None: every reproduction lasts the typical.
+        self.timing_: tuple[np.ndarray, np.ndarray] | None = None
         self.regressor = regressor
         self.framing = get_framing(framing)
         self.return_to_data = states is not None
@@ -92,7 +112,32 @@ class GroupPolicy:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update({**state, "framing": get_framing(state["framing"])})
 
+    def duration(self, start: np.ndarray, obj: np.ndarray, typical: float) -> float:
+        """How long a reproduction from ``start`` with the object at ``obj`` lasts:
+        ``typical``, or the member whose framed start is nearest this one's, if longer."""
+        if self.timing_ is None:
+            return float(typical)
+        starts, durations = self.timing_
+        s = self.framing.states(np.asarray(start, float)[None], obj, start)[0]
+        nearest = int(np.argmin(np.linalg.norm(starts - s, axis=1)))
+        return max(float(typical), float(durations[nearest]))
+
+    def command(
+        self, hand: np.ndarray, obj: np.ndarray, start: np.ndarray, period: float
+    ) -> np.ndarray:
+        """The robot-frame velocity to hold for the next ``period`` seconds.
+
+        ``"midpoint"``: :meth:`velocity` half a period ahead along the velocity here
+        (two evaluations; the step's error falls from second to third order in
+        ``period``). ``"start"``: :meth:`velocity` here.
+        """
+        v = self.velocity(hand, obj, start)
+        if self.hold == "midpoint":
+            v = self.velocity(np.asarray(hand, float) + 0.5 * period * v, obj, start)
+        return v
+
     def velocity(self, hand: np.ndarray, obj: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """The policy's robot-frame hand velocity with the hand at ``hand``."""
         s = self.framing.states(np.asarray(hand, float)[None], obj, start)
         v = self.regressor.predict(s)[0]
         if self.return_to_data:
@@ -104,8 +149,16 @@ class GroupPolicy:
             centre = self._centre(s[0], d)
             speed = np.linalg.norm(v)
             if speed > 1e-9:
+                # A centre behind the hand and off the data: the hand has run past
+                # where the demonstrations ended, and ILO-GMR's extrapolation crept
+                # on there (a LASA stroke, seed 22: 0.1 units past the end). That part
+                # of the pull is kept, in proportion to how far off the data the hand
+                # is (none on it: at a closed figure's start, which is also its end,
+                # the final rest would hold the hand still).
                 t = v / speed
-                centre = centre - (centre @ t) * t
+                along = centre @ t
+                keep = min(d / self.tube_, 1.0) if along < 0 else 0.0
+                centre = centre - (1.0 - keep) * along * t
             w = float(np.clip((d - self.tube_) / (2 * self.tube_), 0.0, 1.0))
             # Back to the data at the demonstrations' speed, slowing down as it gets
             # close (a proportional approach: no overshoot and hunting).
@@ -177,6 +230,17 @@ class PolicyRecipe:
         duration. A reproduction starts from rest and leaves the start more gently
         than the teacher did, so a reach or push cut at exactly the typical
         duration is cut before it arrives.
+    timing : {"nearest-start", "median"}
+        ``"nearest-start"``: a reproduction lasts at least as long as the member
+        whose start, seen in the group's framing, is nearest its own (times the
+        margin; :meth:`GroupPolicy.duration`), never less than the median: a reach
+        from far takes longer than one from near, and the median of a group whose
+        starts vary cut the far ones before they arrived. ``"median"``: the
+        median only (the paper's reading).
+    hold : {"midpoint", "start"}
+        Where in a control period the policy is asked for the command the body
+        holds over it (:meth:`GroupPolicy.command`): at its middle, or where the
+        hand is at its start (Euler's rule, the paper's reading).
     """
 
     n_neighbors: int = 20
@@ -185,6 +249,8 @@ class PolicyRecipe:
     trim_rest: bool = True
     return_to_data: bool = True
     duration_margin: float = 1.3
+    hold: str = "midpoint"
+    timing: str = "nearest-start"
 
     def __post_init__(self) -> None:
         for name in ("n_neighbors", "n_components"):
@@ -195,11 +261,15 @@ class PolicyRecipe:
             raise ValueError(f"reg must be >= 0, got {self.reg!r}")
         if not (np.isfinite(self.duration_margin) and self.duration_margin > 0):
             raise ValueError(f"duration_margin must be > 0, got {self.duration_margin!r}")
+        if self.hold not in GroupPolicy.HOLDS:
+            raise ValueError(f"hold must be one of {GroupPolicy.HOLDS}, got {self.hold!r}")
+        if self.timing not in TIMINGS:
+            raise ValueError(f"timing must be one of {TIMINGS}, got {self.timing!r}")
 
     @classmethod
     def paper(cls, n_neighbors: int = 20, n_components: int = 2) -> PolicyRecipe:
         """The paper's policy: every sample, a near-zero ridge, the typical duration."""
-        return cls(n_neighbors, n_components, 1e-5, False, False, 1.0)
+        return cls(n_neighbors, n_components, 1e-5, False, False, 1.0, "start", "median")
 
     def build(
         self,
@@ -221,7 +291,10 @@ class PolicyRecipe:
             scaling="isotropic",
             random_state=random_state,
         ).fit(np.concatenate(X), np.concatenate(Y))
-        policy = (
-            GroupPolicy(reg, framing, X, Y) if self.return_to_data else GroupPolicy(reg, framing)
-        )
-        return policy, float(np.median(durations)) * self.duration_margin
+        data = (X, Y) if self.return_to_data else (None, None)
+        policy = GroupPolicy(reg, framing, *data, hold=self.hold)
+        typical = float(np.median(durations)) * self.duration_margin
+        if self.timing == "nearest-start":
+            starts = np.array([s[0] for s in states])  # before the leading rest is cut
+            policy.timing_ = (starts, np.asarray(durations, float) * self.duration_margin)
+        return policy, typical

@@ -142,6 +142,8 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     reg: float = 0.05,
     max_gap: float | None = 0.5,
     duration_margin: float = 1.3,
+    hold: str = "midpoint",
+    timing: str = "nearest-start",
     theta: float = 0.5,
     alpha: float = 0.01,
     goals: bool = True,
@@ -170,7 +172,14 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     recipe = (
         PolicyRecipe.paper(n_neighbors, n_components)
         if policy == "paper"
-        else PolicyRecipe(n_neighbors, n_components, reg, duration_margin=duration_margin)
+        else PolicyRecipe(
+            n_neighbors,
+            n_components,
+            reg,
+            duration_margin=duration_margin,
+            hold=hold,
+            timing=timing,
+        )
     )
     return Learner(
         framings,
