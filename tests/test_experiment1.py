@@ -67,3 +67,32 @@ def test_report_files_and_paper_learner_side_by_side(exp1_run):
         assert (out / "figures" / fig).stat().st_size > 10_000
     assert (out / "dataset" / "manifest.json").exists()
     assert not (out / "videos").exists()
+
+
+def test_seed_2s_small_square_is_drawn_its_own_size(exp1_spec):
+    """Seed 2's task d (a square of side 0.5 at the object): with the command taken
+    where the hand was and held for the control period (Euler's rule), every
+    reproduction spiralled out to about 0.61 x 0.62 units and failed its coverage
+    (docs/learners.md, "Policies", the hold)."""
+    import dataclasses
+
+    from gavagai import experiment as ex
+    from gavagai.teacher.demos import speech_episode
+
+    spec = dataclasses.replace(exp1_spec, seed=2)
+    data = ex.collect(spec)
+    res = ex.learn(
+        spec,
+        data.demos,
+        data.tests,
+        "default",
+        speech_episode(spec),
+        ex.gesture_prototype_episode(spec),
+    )
+    reps = ex.reproduce_tests(spec, data.demos, data.tests, res, data.env, None)
+    squares = [r for r in reps if r.test.task == "d"]
+    assert len(squares) == 4
+    for r in squares:
+        m = r.success["metrics"]
+        assert r.success["success"], r.success["checks"]
+        assert m["late_size_rel"] < 1.15, m  # 1.22-1.25 with Euler's rule
