@@ -7,7 +7,7 @@ from itertools import pairwise
 import numpy as np
 import pytest
 
-from gavagai.learning.policy import PolicyRecipe
+from gavagai.learning.policy import PolicyRecipe, moving_span
 
 DT = 0.02
 
@@ -156,3 +156,39 @@ def test_a_hand_past_the_end_of_the_data_is_pulled_back_along_its_motion():
     np.testing.assert_allclose(
         policy.velocity(hand, zero, zero), v + policy.spring * (c - (c @ t) * t), atol=1e-12
     )
+
+
+def test_a_demonstration_that_ends_where_it_began_loses_its_final_rest():
+    """Kept, that rest taught "stay still" at every reproduction's start: start-framed
+    triangles never left it (development seeds 13, 21 and 27, every test; one of
+    them end to end below). A demonstration that ends elsewhere keeps it: it
+    teaches a reach where to stop."""
+    rest = np.zeros((15, 2))
+    figures = [np.concatenate([rest, _square(0.5 * k, 0.6, 1), rest]) for k in (0.96, 1, 1.04)]
+    reaches = [np.concatenate([rest, s, np.repeat(s[-1:], 15, 0)]) for s in _lines(3)]
+    for states, kept in ((figures, False), (reaches, True)):
+        velocities = [np.gradient(s, DT, axis=0) for s in states]
+        durations = [len(s) * DT for s in states]
+        policy = PolicyRecipe().build(states, velocities, "robot", durations, 0)[0]
+        spans = [moving_span(v, keep_end=kept) for v in velocities]
+        assert len(policy._X) == sum(len(s[k]) for s, k in zip(states, spans, strict=True))
+        assert sum(len(s[k]) for s, k in zip(states, spans, strict=True)) < sum(map(len, states))
+
+
+@pytest.mark.slow
+def test_a_triangle_drawn_from_the_hand_start_is_reproduced():
+    """Development seed 13's 2-triangle (corner at the hand start): 0 of 4 before."""
+    import dataclasses
+
+    from gavagai import experiment as ex
+    from gavagai.teacher import random_spec
+
+    spec = random_spec(13)
+    data = ex.collect(spec)
+    res = ex.learn(spec, data.demos, data.tests, "default", [], None)
+    mine = [i for i, t in enumerate(data.tests) if t.task == "2-triangle"]
+    tests = [data.tests[i] for i in mine]
+    res = dataclasses.replace(res, selected=res.selected[mine])
+    reps = ex.reproduce_tests(spec, data.demos, tests, res, data.env)
+    assert len(reps) == 4
+    assert all(r.success["success"] for r in reps), [r.success["checks"] for r in reps]

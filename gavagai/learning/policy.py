@@ -221,7 +221,9 @@ class PolicyRecipe:
         (``docs/learners.md``).
     trim_rest : bool
         Leave each demonstration's leading rest out of the policy data
-        (:func:`moving_span`).
+        (:func:`moving_span`), and its final rest too where it ends where it began
+        (within the demonstrations' tube of its start: a figure drawn from the hand
+        start), since there that rest is at every reproduction's start.
     return_to_data : bool
         A hand that left the demonstrated states is led back to them
         (:class:`GroupPolicy`).
@@ -281,7 +283,16 @@ class PolicyRecipe:
     ) -> tuple[GroupPolicy, float]:
         """The policy of one group (its members' framed states and velocities) and
         how long its reproductions last."""
-        keep = [moving_span(v) if self.trim_rest else slice(None) for v in velocities]
+        keep = [slice(None)] * len(states)
+        if self.trim_rest:
+            # A demonstration that ends where it began (a figure drawn from the hand
+            # start) loses its final rest too: there it would teach "stay still" at
+            # every reproduction's start.
+            tube = _tube_radius(states)
+            keep = [
+                moving_span(v, keep_end=bool(np.linalg.norm(s[-1] - s[0]) > tube))
+                for s, v in zip(states, velocities, strict=True)
+            ]
         X = [s[k] for s, k in zip(states, keep, strict=True)]
         Y = [v[k] for v, k in zip(velocities, keep, strict=True)]
         reg = ILOGMR(
