@@ -62,13 +62,14 @@ class GroupPolicy:
         states: Sequence[np.ndarray] | None = None,
         velocities: Sequence[np.ndarray] | None = None,
         hold: str = "start",
+        timing: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         if hold not in self.HOLDS:
             raise ValueError(f"hold must be one of {self.HOLDS}, got {hold!r}")
         self.hold = hold
         #: (framed starts (m, d), durations (m,)) of the members, with the margin
         #: (:attr:`PolicyRecipe.timing`); None: every reproduction lasts the typical.
-        self.timing_: tuple[np.ndarray, np.ndarray] | None = None
+        self.timing_ = timing
         self.regressor = regressor
         self.framing = get_framing(framing)
         self.return_to_data = states is not None
@@ -271,7 +272,16 @@ class PolicyRecipe:
     @classmethod
     def paper(cls, n_neighbors: int = 20, n_components: int = 2) -> PolicyRecipe:
         """The paper's policy: every sample, a near-zero ridge, the typical duration."""
-        return cls(n_neighbors, n_components, 1e-5, False, False, 1.0, "start", "median")
+        return cls(
+            n_neighbors,
+            n_components,
+            reg=1e-5,
+            trim_rest=False,
+            return_to_data=False,
+            duration_margin=1.0,
+            hold="start",
+            timing="median",
+        )
 
     def build(
         self,
@@ -302,10 +312,10 @@ class PolicyRecipe:
             scaling="isotropic",
             random_state=random_state,
         ).fit(np.concatenate(X), np.concatenate(Y))
-        data = (X, Y) if self.return_to_data else (None, None)
-        policy = GroupPolicy(reg, framing, *data, hold=self.hold)
-        typical = float(np.median(durations)) * self.duration_margin
+        timing = None
         if self.timing == "nearest-start":
             starts = np.array([s[0] for s in states])  # before the leading rest is cut
-            policy.timing_ = (starts, np.asarray(durations, float) * self.duration_margin)
-        return policy, typical
+            timing = (starts, np.asarray(durations, float) * self.duration_margin)
+        data = (X, Y) if self.return_to_data else (None, None)
+        policy = GroupPolicy(reg, framing, *data, hold=self.hold, timing=timing)
+        return policy, float(np.median(durations)) * self.duration_margin
