@@ -11,10 +11,19 @@ previous query point, or the best box-to-box far distance for the first chunk)
 leaves a short list of candidate chunks of ``k``, sorted by their box-to-box
 lower bound. Each query point starts from the previous point's nearest point,
 scans the candidates in that order and stops when the lower bound exceeds the
-best distance so far. On the synthetic experiment-1 data (178 moving points per
-demonstration) this costs about 2 box tests and 9 point distances per query
-point; chunk sizes 4/8/16/32 were measured and 16/8 was the fastest (14 vs
-15-27 us per pair, one thread).
+best distance so far. Measured on the synthetic experiment-1 data at N = 200
+(170 moving points per demonstration, 3 framings): per query point 4-5 point-box
+tests and 10-11 point distances with the default measure (``max``, gap 0.5),
+5-8 tests and 16-28 distances with the paper's (``min``, no gap: far points have
+many chunks at about the same distance). Chunk sizes 4/8/16/32 (query) by 4/8/16
+(searched) were measured and 16/8 stayed the fastest; a branch-free scan, a test
+of the next point after the previous nearest, and capsule (segment plus radius)
+bounds in place of boxes were each 5-120 % slower.
+
+The kernel reads the coordinates as a tuple of 1-D arrays, one per axis: the
+tuple's length is part of its type, so numba compiles one kernel per state
+dimension (2 or 4 here) with the loops over axes unrolled, 10-25 % faster than
+reading rows of a (M, d) array (same results, bit for bit).
 
 Pairs are spread over threads so that each unordered pair is done by one thread
 (both directions together), which makes the result independent of the number of
@@ -65,23 +74,23 @@ def _chunk_boxes(points, starts, chunk):
 
 
 @nb.njit(cache=True, inline="always")
-def _dist2(points, p, q):
+def _dist2(P, p, q):
     d2 = 0.0
-    for x in range(points.shape[1]):
-        diff = points[p, x] - points[q, x]
+    for x in range(len(P)):
+        diff = P[x][p] - P[x][q]
         d2 += diff * diff
     return d2
 
 
 @nb.njit(cache=True, inline="always")
-def _chunk_bound(a, prev, b0, b1, points, qlo, qhi, lo, hi, bound):
+def _chunk_bound(a, prev, b0, b1, P, qlo, qhi, lo, hi, bound):
     """Upper bound on the squared nearest distance of every point in query chunk ``a``."""
     ub = bound
-    d = points.shape[1]
+    d = len(P)
     if prev >= 0:
         far = 0.0
         for x in range(d):
-            f = max(qhi[a, x] - points[prev, x], points[prev, x] - qlo[a, x])
+            f = max(qhi[a, x] - P[x][prev], P[x][prev] - qlo[a, x])
             far += f * f
         return min(ub, far)
     for b in range(b0, b1):
@@ -94,12 +103,12 @@ def _chunk_bound(a, prev, b0, b1, points, qlo, qhi, lo, hi, bound):
 
 
 @nb.njit(cache=True, inline="always")
-def _candidates(a, b0, b1, ub, qlo, qhi, lo, hi, order, lower):
+def _candidates(a, b0, b1, ub, qlo, qhi, lo, hi, order, lower, d):
     """Chunks of ``k`` whose box may hold a point within ``ub``, sorted by lower bound."""
     nc = 0
     for b in range(b0, b1):
         low = 0.0
-        for x in range(lo.shape[1]):
+        for x in range(d):
             g = max(lo[b, x] - qhi[a, x], qlo[a, x] - hi[b, x], 0.0)
             low += g * g
         if low <= ub:
@@ -115,7 +124,7 @@ def _candidates(a, b0, b1, ub, qlo, qhi, lo, hi, order, lower):
 
 
 @nb.njit(cache=True, inline="always")
-def _nearest(p, prev, ub, nc, order, lower, points, cstart, lo, hi):
+def _nearest(p, prev, ub, nc, order, lower, P, cstart, lo, hi):
     """Index and squared distance of the nearest point to ``p`` within ``ub`` (-1 if none).
 
     Of several points at exactly the same distance the earliest is taken (a brute-force
@@ -125,7 +134,7 @@ def _nearest(p, prev, ub, nc, order, lower, points, cstart, lo, hi):
     best = ub
     idx = -1
     if prev >= 0:
-        d2 = _dist2(points, p, prev)
+        d2 = _dist2(P, p, prev)
         if d2 <= best:
             best = d2
             idx = prev
@@ -134,13 +143,13 @@ def _nearest(p, prev, ub, nc, order, lower, points, cstart, lo, hi):
             break
         b = order[c]
         pl = 0.0
-        for x in range(points.shape[1]):
-            g = max(lo[b, x] - points[p, x], points[p, x] - hi[b, x], 0.0)
+        for x in range(len(P)):
+            g = max(lo[b, x] - P[x][p], P[x][p] - hi[b, x], 0.0)
             pl += g * g
         if pl > best:
             continue
         for q in range(cstart[b], cstart[b + 1]):
-            d2 = _dist2(points, p, q)
+            d2 = _dist2(P, p, q)
             # Exact ties go to the earliest point, whatever the scanning order.
             if d2 < best or (d2 == best and (idx < 0 or q < idx)):
                 best = d2
@@ -149,7 +158,7 @@ def _nearest(p, prev, ub, nc, order, lower, points, cstart, lo, hi):
 
 
 @nb.njit(cache=True, inline="always")
-def _one_way(t, k, points, heading, query, search, gap, chance, order, lower, stop):
+def _one_way(t, k, P, heading, query, search, gap, chance, order, lower, stop):
     """Sum of squared angles over the points of ``t`` against their nearest points in ``k``.
 
     Returns early, with a partial sum above ``stop``, once the sum exceeds ``stop``:
@@ -163,13 +172,13 @@ def _one_way(t, k, points, heading, query, search, gap, chance, order, lower, st
     for a in range(qfirst[t], qfirst[t + 1]):
         if total > stop:
             return total
-        ub = _chunk_bound(a, prev, first[k], first[k + 1], points, qlo, qhi, lo, hi, bound)
-        nc = _candidates(a, first[k], first[k + 1], ub, qlo, qhi, lo, hi, order, lower)
+        ub = _chunk_bound(a, prev, first[k], first[k + 1], P, qlo, qhi, lo, hi, bound)
+        nc = _candidates(a, first[k], first[k + 1], ub, qlo, qhi, lo, hi, order, lower, len(P))
         for p in range(qcstart[a], qcstart[a + 1]):
             idx = -1
             best = np.inf
             if nc > 0:
-                idx, best = _nearest(p, prev, ub, nc, order, lower, points, cstart, lo, hi)
+                idx, best = _nearest(p, prev, ub, nc, order, lower, P, cstart, lo, hi)
             prev = idx
             # max_gap: the 1e-9 slack above only widens the search; the test is exact.
             if idx < 0 or (gap > 0 and math.sqrt(best) > gap):
@@ -206,7 +215,7 @@ def _box_gap2(lo, hi, t, k):
 
 
 @nb.njit(cache=True, parallel=True)
-def _directed_kernel(points, heading, starts, gap, chance, out, use_min):
+def _directed_kernel(points, P, heading, starts, gap, chance, out, use_min):
     n = len(starts) - 1
     query = _chunk_boxes(points, starts, QUERY_CHUNK)
     search = _chunk_boxes(points, starts, SEARCH_CHUNK)
@@ -232,11 +241,11 @@ def _directed_kernel(points, heading, starts, gap, chance, out, use_min):
                 out[t, k] = chance
                 out[k, t] = chance
                 continue
-            s = _one_way(t, k, points, heading, query, search, gap, chance, order, lower, np.inf)
+            s = _one_way(t, k, P, heading, query, search, gap, chance, order, lower, np.inf)
             out[t, k] = s / nt
             # With min symmetrisation D_{k;t} only matters if it is below D_{t;k}.
             stop = out[t, k] * nk if use_min else np.inf
-            s = _one_way(k, t, points, heading, query, search, gap, chance, order, lower, stop)
+            s = _one_way(k, t, P, heading, query, search, gap, chance, order, lower, stop)
             out[k, t] = s / nk
 
 
@@ -269,7 +278,8 @@ def directed_sums(
     # so that a thread slowed by other jobs on the machine does not hold up the rest.
     chunksize = nb.set_parallel_chunksize(4)
     try:
-        _directed_kernel(points, heading, starts, float(gap), float(chance), out, bool(use_min))
+        P = tuple(np.ascontiguousarray(points[:, x]) for x in range(points.shape[1]))
+        _directed_kernel(points, P, heading, starts, float(gap), float(chance), out, bool(use_min))
     finally:
         nb.set_parallel_chunksize(chunksize)
         nb.set_num_threads(before)
