@@ -7,7 +7,7 @@ from itertools import pairwise
 import numpy as np
 import pytest
 
-from gavagai.learning.policy import PolicyRecipe, moving_span
+from gavagai.learning.policy import PolicyRecipe, _nearest_other, moving_span
 
 DT = 0.02
 
@@ -22,6 +22,21 @@ def _policy(states: list[np.ndarray]):
     velocities = [np.gradient(s, DT, axis=0) for s in states]
     durations = [len(s) * DT for s in states]
     return PolicyRecipe().build(states, velocities, "robot", durations, random_state=0)[0]
+
+
+@pytest.mark.parametrize("m", [2, 3, 8, 33])
+def test_nearest_other_equals_a_tree_of_all_but_one_demonstration(m):
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(m)
+    states = [
+        np.cumsum(rng.normal(0, 0.02, (int(rng.integers(20, 90)), 2)), axis=0) for _ in range(m)
+    ]
+    states[-1][:5] = states[0][:5]  # shared points: distance 0 across demonstrations
+    for i, got in enumerate(_nearest_other(states)):
+        others = np.concatenate([s for j, s in enumerate(states) if j != i])
+        assert np.array_equal(got, cKDTree(others).query(states[i])[0])
+    assert np.all(_nearest_other(states)[0][:5] == 0.0)
 
 
 @pytest.mark.parametrize("n", [10, 40])
