@@ -5,9 +5,9 @@ perception (prototypes and widths from the demonstrations' own sounds and
 gestures), the similarity's symmetrisation (max instead of min) and its gap
 (``max_gap``), the grouping (agglomerative with a gap test instead of Algorithm 1;
 it alone can see goals, contact and where pushes send the object, keep cohesive
-parts apart and adopt a left-out demonstration, five more changes), the regrouping by the context
-(split and join groups by their contexts and end points; it works on any
-grouping's groups), the selector (shrinkage
+parts apart, adopt a left-out demonstration and move a stray one, six more
+changes), the regrouping by the context (split and join groups by their contexts
+and end points; it works on any grouping's groups), the selector (shrinkage
 discriminant instead of per-dimension Gaussians) and the policy recipe.
 Each change is applied alone to the paper learner (``paper+X``) and removed alone
 from the default (``default-X``); every configuration learns from the same
@@ -70,13 +70,14 @@ PAPER = {
     "cohesion": False,
     "regroup": False,
     "adopt": False,
+    "reassign": False,
     "selector": False,
     "policy": False,
 }
 DEFAULT = dict.fromkeys(PAPER, True)
 #: Changes that exist only with the default grouping (applied with it; adoption
-#: needs its pair similarities).
-INSIDE_GROUPING = ("goals", "contact", "effects", "cohesion", "adopt")
+#: and reassignment need its pair similarities).
+INSIDE_GROUPING = ("goals", "contact", "effects", "cohesion", "adopt", "reassign")
 
 
 def configurations() -> dict[str, dict[str, bool]]:
@@ -120,6 +121,7 @@ def build(parts: dict[str, bool]):
             contact=parts["contact"],
             regroup=ContextRegrouping() if parts["regroup"] else None,
             adopt=parts["adopt"] and parts["grouping"],
+            reassign=parts["reassign"] and parts["grouping"],
             effects=parts["effects"] and parts["grouping"],
             random_state=random_state,
         )

@@ -112,3 +112,57 @@ def test_with_one_group_nothing_is_adopted():
     learner = Learner(("robot", "object"), adopt=True)
     learner.grouping_ = _grouping(w)
     np.testing.assert_array_equal(learner._adopt(contexts, labels, [1], demos), labels)
+
+
+def _stray_case():
+    """Groups 0-2 of five around (0, 0), (5, 0), (0, 5) and a group 3 of two around
+    (5, 5). Row 4 is labelled 0 but its context lies among group 1's; row 14 of group
+    2 likewise among group 1's; row 16 of group 3 as well."""
+    rng = np.random.default_rng(1)
+    centres = np.array([[0, 0], [5, 0], [0, 5], [5, 5]], float)
+    sizes = [5, 5, 5, 2]
+    contexts = np.vstack(
+        [c + rng.normal(0, 0.3, (n, 2)) for c, n in zip(centres, sizes, strict=True)]
+    )
+    for row in (4, 14, 16):
+        contexts[row] = centres[1] + rng.normal(0, 0.1, 2)
+    labels = np.repeat([0, 1, 2, 3], sizes)
+    w = np.zeros((2, 17, 17))
+    for g, f in enumerate([0, 1, 0, 1]):
+        m = np.flatnonzero(labels == g)
+        w[f][np.ix_(m, m)] = 1.0
+    # Row 4 moves like group 1 and not like its own; row 14 like its own (0.6 to
+    # the other four) a little more than like group 1 (0.5): with its own 0 on the
+    # diagonal counted, its own group's mean would fall to 0.48; row 16 like group 1.
+    w[0, 4, :5] = w[0, :5, 4] = -1.0
+    w[1, 4, 5:10] = w[1, 5:10, 4] = 1.0
+    w[0, 14, 10:15] = w[0, 10:15, 14] = 0.6
+    w[1, 14, 5:10] = w[1, 5:10, 14] = 0.5
+    w[1, 16, 5:10] = w[1, 5:10, 16] = 1.0
+    idx = np.arange(17)
+    w[:, idx, idx] = 0.0
+    return contexts, labels, [0, 1, 0, 1], [_demo() for _ in range(17)], w
+
+
+def test_a_member_that_context_and_movement_place_elsewhere_is_reassigned():
+    contexts, labels, framings, demos, w = _stray_case()
+    learner = Learner(("robot", "object"), reassign=True)
+    learner.grouping_ = _grouping(w)
+    out = learner._reassign(contexts, labels, framings, demos)
+    assert learner.reassigned_.tolist() == [4]
+    expected = labels.copy()
+    expected[4] = 1
+    # Row 14 stays (its own group, itself left out, is what it moves like most);
+    # row 16 stays: its group of two would be left one demonstration.
+    np.testing.assert_array_equal(out, expected)
+
+
+def test_reassignment_is_off_unless_asked_and_the_paper_learner_leaves_it_off():
+    contexts, labels, framings, demos, w = _stray_case()
+    learner = Learner(("robot", "object"))
+    learner.grouping_ = _grouping(w)
+    np.testing.assert_array_equal(learner._reassign(contexts, labels, framings, demos), labels)
+    assert learner.reassigned_.tolist() == []
+    assert make_learner("default", ("robot",), 0).reassign
+    assert not make_learner("paper", ("robot",), 0).reassign
+    assert not make_learner("default", ("robot",), 0, reassign=False).reassign

@@ -170,12 +170,24 @@ class Learner:
         7 where they disagreed stay out (docs/learners.md, "Adoption"). Without
         the context check, experiment 2's task 7 reaches (which the paper leaves
         out) joined the groups of tasks 1-6 in seeds 2, 3, 4, 7, 8 of 0-9.
+    reassign : bool
+        Before adoption, a grouped demonstration moves to another group when
+        the same two answers, asked as ``adopt`` asks them, both name that
+        group (its movement compared with the other members of its own group,
+        never with itself; the selector fitted with it where it is, which
+        pulls the context's answer towards the group it leaves). Only members
+        of groups of three or more, so no group is emptied or left a single
+        demonstration; every decision sees the same groups. A stray of one
+        task in another's group costs both tasks (docs/learners.md,
+        "Reassignment"). Needs ``pair_weights_`` as ``adopt`` does.
     random_state : int or None
 
     Attributes
     ----------
     adopted_ : ndarray of int
         The demonstrations ``adopt`` gave a group (empty when off).
+    reassigned_ : ndarray of int
+        The demonstrations ``reassign`` moved to another group (empty when off).
     """
 
     def __init__(  # noqa: PLR0913 (one parameter per part, scikit-learn style)
@@ -190,6 +202,7 @@ class Learner:
         regroup: ContextRegrouping | None = None,
         adopt: bool = False,
         effects: bool = False,
+        reassign: bool = False,
         random_state=None,
     ) -> None:
         self.framings = tuple(framings)
@@ -202,6 +215,7 @@ class Learner:
         self.regroup = regroup
         self.adopt = adopt
         self.effects = effects
+        self.reassign = reassign
         self.random_state = random_state
 
     # -- learning -----------------------------------------------------------
@@ -241,6 +255,7 @@ class Learner:
         self.delta_ = (self.similarity or Similarity())(states, vels)
         self.grouping_ = self._fit_grouping(states, vels, demos)
         labels, framings = self._regroup(contexts, states, demos, channels)
+        labels = self._reassign(contexts, labels, framings, demos)
         labels = self._adopt(contexts, labels, framings, demos)
         self.labels_ = np.asarray(labels)
         self.n_groups_ = len(framings)
@@ -277,6 +292,28 @@ class Learner:
         """A fresh copy of ``selector`` (None: :class:`DiscriminantSelector`)."""
         return copy.deepcopy(self.selector) if self.selector is not None else DiscriminantSelector()
 
+    def _agreed(self, contexts, labels, framings, demos, rows) -> np.ndarray:
+        """Per demonstration of ``rows``: the group that its context selects when its
+        movement is also most like that group's, its context lies within that
+        group's (:class:`_ContextSpread`) and it moved the object as the group
+        does; -1 where they disagree (``adopt`` in the class docstring). A member
+        of a group is compared with the group's other members only."""
+        weights = getattr(self.grouping_, "pair_weights_", None)
+        if weights is None:
+            raise ValueError("adopt needs a grouping with pair_weights_ (DefaultGrouping)")
+        chosen = self._new_selector().fit(contexts, labels).predict(contexts[rows])
+        members = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
+        moved = _moved(demos)
+        contact = _group_contact(labels, moved)
+        typical = _ContextSpread(contexts, labels)
+        agreed = np.full(len(rows), -1)
+        w = weights.block
+        for n, (i, g) in enumerate(zip(rows, chosen, strict=True)):
+            like = [w(framings[h], [i], m[m != i])[0].mean() for h, m in enumerate(members)]
+            if int(np.argmax(like)) == g and moved[i] == contact[g] and typical(contexts[i], g):
+                agreed[n] = g
+        return agreed
+
     def _adopt(self, contexts, labels, framings, demos) -> np.ndarray:
         """Labels with the left-out demonstrations that ``adopt`` places (class docstring)."""
         labels = np.asarray(labels, int).copy()
@@ -284,22 +321,23 @@ class Learner:
         self.adopted_ = np.zeros(0, int)
         if not self.adopt or not len(lone) or labels.max() < 1:
             return labels  # with one group, neither the context nor the movement chooses
-        weights = getattr(self.grouping_, "pair_weights_", None)
-        if weights is None:
-            raise ValueError("adopt needs a grouping with pair_weights_ (DefaultGrouping)")
-        chosen = self._new_selector().fit(contexts, labels).predict(contexts[lone])
-        members = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
-        moved = _moved(demos)
-        contact = _group_contact(labels, moved)
-        typical = _ContextSpread(contexts, labels)
-        taken = []
-        for i, g in zip(lone, chosen, strict=True):
-            like = [weights.block(framings[h], [i], m)[0].mean() for h, m in enumerate(members)]
-            if int(np.argmax(like)) == g and moved[i] == contact[g] and typical(contexts[i], g):
-                taken.append((i, g))
-        for i, g in taken:  # after the loop: every decision sees the same groups
-            labels[i] = g
-        self.adopted_ = np.array([i for i, _ in taken], int)
+        agreed = self._agreed(contexts, labels, framings, demos, lone)
+        labels[lone] = np.where(agreed >= 0, agreed, labels[lone])
+        self.adopted_ = lone[agreed >= 0]
+        return labels
+
+    def _reassign(self, contexts, labels, framings, demos) -> np.ndarray:
+        """Labels with the members that ``reassign`` moves (class docstring)."""
+        labels = np.asarray(labels, int).copy()
+        self.reassigned_ = np.zeros(0, int)
+        if not self.reassign or labels.max() < 1:
+            return labels
+        sizes = np.bincount(labels[labels >= 0])
+        rows = np.flatnonzero((labels >= 0) & (sizes[np.maximum(labels, 0)] >= 3))
+        agreed = self._agreed(contexts, labels, framings, demos, rows)
+        move = (agreed >= 0) & (agreed != labels[rows])
+        labels[rows[move]] = agreed[move]
+        self.reassigned_ = rows[move]
         return labels
 
     def _fit_grouping(self, states, vels, demos):

@@ -158,6 +158,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     split_min_part: int = 3,
     adopt: bool = True,
     effects: bool = True,
+    reassign: bool = True,
 ) -> Learner:
     """The default parts (``docs/learners.md``). ``policy="paper"`` swaps in the
     paper's policy recipe on the same groups, to measure that stage alone; see
@@ -202,6 +203,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
         ),
         adopt=adopt,
         effects=effects,
+        reassign=reassign,
         random_state=random_state,
     )
 
