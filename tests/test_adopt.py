@@ -166,3 +166,23 @@ def test_reassignment_is_off_unless_asked_and_the_paper_learner_leaves_it_off():
     assert make_learner("default", ("robot",), 0).reassign
     assert not make_learner("paper", ("robot",), 0).reassign
     assert not make_learner("default", ("robot",), 0, reassign=False).reassign
+
+
+def test_reassignment_never_leaves_a_group_a_single_member():
+    """Rows 1 and 2 of the three in group 0 both belong, by context and movement,
+    with group 1: the first (lowest index) moves, the second stays with row 0."""
+    rng = np.random.default_rng(2)
+    centres = np.array([[0, 0], [5, 0], [0, 5]], float)
+    labels = np.repeat([0, 1, 2], [3, 5, 5])
+    contexts = centres[labels] + rng.normal(0, 0.3, (13, 2))
+    contexts[1:3] = centres[1] + rng.normal(0, 0.1, (2, 2))
+    w = np.where(labels[:, None] == labels[None, :], 1.0, 0.0)
+    w[1:3, :3] = w[:3, 1:3] = -1.0
+    w[1:3, 3:8] = w[3:8, 1:3] = 1.0
+    w = np.stack([w, w])
+    w[:, np.arange(13), np.arange(13)] = 0.0
+    learner = Learner(("robot", "object"), reassign=True)
+    learner.grouping_ = _grouping(w)
+    out = learner._reassign(contexts, labels, [0, 0, 0], [_demo() for _ in range(13)])
+    assert learner.reassigned_.tolist() == [1]
+    assert out[:3].tolist() == [0, 1, 0]

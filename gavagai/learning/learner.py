@@ -176,8 +176,9 @@ class Learner:
         group (its movement compared with the other members of its own group,
         never with itself; the selector fitted with it where it is, which
         pulls the context's answer towards the group it leaves). Only members
-        of groups of three or more, so no group is emptied or left a single
-        demonstration; every decision sees the same groups. A stray of one
+        of groups of three or more, and never so many of one group that it is
+        left a single demonstration (lowest index first); every decision sees
+        the same groups. A stray of one
         task in another's group costs both tasks (docs/learners.md,
         "Reassignment"). Needs ``pair_weights_`` as ``adopt`` does.
     random_state : int or None
@@ -335,9 +336,15 @@ class Learner:
         sizes = np.bincount(labels[labels >= 0])
         rows = np.flatnonzero((labels >= 0) & (sizes[np.maximum(labels, 0)] >= 3))
         agreed = self._agreed(contexts, labels, framings, demos, rows)
-        move = (agreed >= 0) & (agreed != labels[rows])
-        labels[rows[move]] = agreed[move]
-        self.reassigned_ = rows[move]
+        moves = []
+        for i, g in zip(rows, agreed, strict=True):  # index order: deterministic
+            h = labels[i]
+            if g >= 0 and g != h and sizes[h] > 2:  # never leave a group one member
+                sizes[h] -= 1
+                moves.append((i, g))
+        for i, g in moves:  # after the loop: every decision saw the same groups
+            labels[i] = g
+        self.reassigned_ = np.array([i for i, _ in moves], int)
         return labels
 
     def _fit_grouping(self, states, vels, demos):
