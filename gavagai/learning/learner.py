@@ -178,9 +178,9 @@ class Learner:
         pulls the context's answer towards the group it leaves). Only members
         of groups of three or more, and never so many of one group that it is
         left a single demonstration (lowest index first); every decision sees
-        the same groups. A stray of one
-        task in another's group costs both tasks (docs/learners.md,
-        "Reassignment"). Needs ``pair_weights_`` as ``adopt`` does.
+        the same groups. A stray of one task in another's group costs both
+        tasks (docs/learners.md, "Reassignment"). Needs ``pair_weights_`` as
+        ``adopt`` does.
     random_state : int or None
 
     Attributes
@@ -301,7 +301,9 @@ class Learner:
         of a group is compared with the group's other members only."""
         weights = getattr(self.grouping_, "pair_weights_", None)
         if weights is None:
-            raise ValueError("adopt needs a grouping with pair_weights_ (DefaultGrouping)")
+            raise ValueError(
+                "adopt and reassign need a grouping with pair_weights_ (DefaultGrouping)"
+            )
         chosen = self._new_selector().fit(contexts, labels).predict(contexts[rows])
         members = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
         moved = _moved(demos)
