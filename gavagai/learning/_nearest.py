@@ -18,7 +18,7 @@ tests and 10-11 point distances with the default measure (``max``, gap 0.5),
 many chunks at about the same distance). Chunk sizes 4/8/16/32 (query) by 4/8/16
 (searched) were measured and 16/8 stayed the fastest; a branch-free scan, a test
 of the next point after the previous nearest, and capsule (segment plus radius)
-bounds in place of boxes were each 5-120 % slower.
+bounds in place of boxes were each 4-30 % slower.
 
 The kernel reads the coordinates as a tuple of 1-D arrays, one per axis: the
 tuple's length is part of its type, so numba compiles one kernel per state
