@@ -20,8 +20,11 @@ from gavagai.learning.context_regroup import (
     mixing,
     off_path,
     own_trigger,
+    path_distances,
+    path_separation,
     shared_trigger,
     two_means,
+    two_medoids,
 )
 from gavagai.learning.presets import make_learner
 
@@ -384,12 +387,100 @@ def test_a_reach_whose_ends_differ_by_noise_alone_is_not_split():
     assert m.split_ == [(0, 6, 6)]
 
 
+def _circle(radius: float, phase: float = 0.0, laps: float = 1.5, n: int = 270) -> np.ndarray:
+    """A circle about the origin, drawn from ``phase`` for ``laps`` laps."""
+    a = phase + np.linspace(0.0, 2 * np.pi * laps, n)
+    return radius * np.c_[np.cos(a), np.sin(a)]
+
+
+def test_path_distances_against_brute_force():
+    """Median nearest-state distance both ways, averaged: against cdist on every
+    state (``max_queries`` large), and on the evenly picked states."""
+    from scipy.spatial.distance import cdist
+
+    rng = np.random.default_rng(20)
+    paths = [rng.normal(0, 1, (n, 2)).cumsum(0) * 0.05 for n in (30, 47, 12, 80)]
+
+    def brute(q):
+        d = np.array([[np.median(cdist(a, b).min(1)) for b in paths] for a in q])
+        np.fill_diagonal(d, 0.0)
+        return (d + d.T) / 2
+
+    np.testing.assert_allclose(path_distances(paths, max_queries=100), brute(paths), rtol=1e-12)
+    picks = [p[np.unique(np.linspace(0, len(p) - 1, 16).astype(int))] for p in paths]
+    d = np.array([[np.median(cdist(a, b).min(1)) for b in paths] for a in picks])
+    np.fill_diagonal(d, 0.0)
+    np.testing.assert_allclose(path_distances(paths, max_queries=16), (d + d.T) / 2, rtol=1e-12)
+
+
+def test_path_separation_closed_form_for_concentric_circles():
+    """Circles about one centre, sampled at the same angles: a state's nearest state
+    on another circle lies on its radius, so a path distance is the difference of
+    radii. Radii 1, 1.01, 1.02 and 1.5, 1.51, 1.52: inside medians 0.01, across
+    0.5 (median of 0.48-0.52): ratio 50, whatever the phase each is drawn from."""
+    radii = [1.0, 1.01, 1.02, 1.5, 1.51, 1.52]
+    paths = [_circle(r, laps=1.0, n=360)[:-1] for r in radii]
+    d = path_distances(paths, max_queries=360)
+    np.testing.assert_allclose(d, np.abs(np.subtract.outer(radii, radii)), atol=1e-12)
+    second = two_medoids(d)
+    assert second[0] != second[3] and len(set(second[:3])) == 1 and len(set(second[3:])) == 1
+    assert path_separation(d, second) == pytest.approx(50.0)
+
+
+def test_two_medoids_does_not_depend_on_the_order():
+    rng = np.random.default_rng(21)
+    pts = np.vstack([rng.normal(0, 0.3, (6, 2)), rng.normal([1, 0], 0.3, (5, 2))])
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    second = two_medoids(d)
+    perm = rng.permutation(11)
+    again = two_medoids(d[np.ix_(perm, perm)])
+    same = second[:, None] == second[None, :]
+    np.testing.assert_array_equal(same[np.ix_(perm, perm)], again[:, None] == again[None, :])
+
+
+def _two_circle_tasks(rng, inner: float, words=(0, 1), n: int = 6):
+    """Cw circles about the origin of radius 0.48 and ``inner`` (development seed 57:
+    0.48 and 0.27), each from a random phase with the body's jitter: their
+    directions agree wherever they come close and their ends lie anywhere on them."""
+    paths = [
+        _circle(r, rng.uniform(0, 2 * np.pi)) + rng.normal(0, 0.003, (270, 2))
+        for r in [0.48] * n + [inner] * n
+    ]
+    x = np.vstack([_contexts(rng, n, words[0]), _contexts(rng, n, words[1])])
+    return paths, np.array([p[-1] for p in paths]), x
+
+
+def test_concentric_circles_with_two_triggers_are_split_by_route():
+    rng = np.random.default_rng(22)
+    paths, ends, x = _two_circle_tasks(rng, 0.27)
+    labels = np.zeros(12, int)
+    fit = ContextRegrouping().fit
+    m = fit(x, labels, [0], [False], CHANNELS, [ends], [paths])
+    np.testing.assert_array_equal(m.labels_, np.repeat([0, 1], 6))
+    assert m.split_ == [(0, 6, 6)]
+    off = ContextRegrouping(path_separation=None).fit
+    assert off(x, labels, [0], [False], CHANNELS, [ends], [paths]).split_ == []
+    # The ends alone say nothing: they lie anywhere on the two circles.
+    assert fit(x, labels, [0], [False], CHANNELS, [ends]).split_ == []
+
+
+def test_one_circle_or_one_trigger_is_not_split_by_route():
+    rng = np.random.default_rng(23)
+    paths, ends, x = _two_circle_tasks(rng, 0.48)  # one circle, two words: one route
+    labels = np.zeros(12, int)
+    assert ContextRegrouping().fit(x, labels, [0], [False], CHANNELS, [ends], [paths]).split_ == []
+    paths, ends, x = _two_circle_tasks(rng, 0.27, words=(0, 0))  # two routes, one word
+    assert ContextRegrouping().fit(x, labels, [0], [False], CHANNELS, [ends], [paths]).split_ == []
+
+
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), True, "0.5"])
 def test_bad_min_mixing_is_refused_when_the_learner_is_built(bad):
     with pytest.raises(ValueError, match="min_mixing"):
         make_learner("default", ("robot",), 0, min_mixing=bad)
     with pytest.raises(ValueError, match="end_separation"):
         make_learner("default", ("robot",), 0, end_separation=bad)
+    with pytest.raises(ValueError, match="path_separation"):
+        make_learner("default", ("robot",), 0, path_separation=bad)
 
 
 @pytest.mark.parametrize("bad", [1, 0, 2.5, True])

@@ -40,7 +40,12 @@ the right of the object, as the object lies left or right of the hand start.
   the movements (:func:`end_gap`), one part's movements end off the other part's
   paths (:func:`off_path`; a figure entered at one of two corners ends on the
   figure the other part draws) *and* one part has a trigger of its own; the
-  parts are examined again;
+  parts are examined again. Where the ends give no such split, the members'
+  routes may (two figures that agree in direction, such as concentric circles,
+  end anywhere on them): two-medoids of the median distances between their paths
+  (:func:`path_distances`), the median distance across the parts at least
+  ``path_separation`` times the larger one inside a part, and again a trigger of
+  one's own;
 * two groups of one framing and one contact are joined when some channel in
   which they mix sets the two of them apart from all other groups (the trigger
   they share and no other task has, :func:`shared_trigger`) and neither has a
@@ -78,8 +83,11 @@ __all__ = [
     "mixing",
     "off_path",
     "own_trigger",
+    "path_distances",
+    "path_separation",
     "shared_trigger",
     "two_means",
+    "two_medoids",
 ]
 
 
@@ -237,6 +245,71 @@ def off_path(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) 
     return worst / max(gap, 1e-12 * (worst + 1e-300))
 
 
+#: States of a path at most this many, evenly by index, look for their nearest
+#: state on another path (:func:`path_distances`): a median of 64 is as good a
+#: summary as one of all ~180, and 100 members cost 100 x 6400 queries, not 1.8 M.
+PATH_QUERIES = 64
+
+
+def path_distances(paths: Sequence[np.ndarray], max_queries: int = PATH_QUERIES) -> np.ndarray:
+    """Symmetric (m, m) distances between ``paths`` (m arrays (T_i, d)).
+
+    ``d[i, j]``: the median distance from a state of path ``i`` to the nearest state
+    of path ``j``, averaged with the same from ``j`` to ``i``. A median, so that the
+    part of a figure's demonstrations that differs by where the hand started (the
+    approach) does not outweigh the figure they share.
+    """
+    m = len(paths)
+    trees = [cKDTree(p) for p in paths]
+    picks = [p[np.unique(np.linspace(0, len(p) - 1, max_queries).astype(int))] for p in paths]
+    counts = np.array([len(q) for q in picks])
+    queries = np.concatenate(picks)
+    owner = np.repeat(np.arange(m), counts)
+    d = np.zeros((m, m))
+    for j, tree in enumerate(trees):
+        near = tree.query(queries)[0]
+        for i in range(m):
+            if i != j:
+                d[i, j] = np.median(near[owner == i])
+    return (d + d.T) / 2
+
+
+def two_medoids(d: np.ndarray, max_iter: int = 100) -> np.ndarray:
+    """Two-medoids of a distance matrix ``d`` (m, m): a boolean mask of the second part.
+
+    Started from the two members farthest apart, so that, as :func:`two_means`, it
+    needs no seed and does not depend on the order (up to exact ties).
+    """
+    i, j = np.unravel_index(int(np.argmax(d)), d.shape)
+    medoids, second = [int(i), int(j)], None
+    for _ in range(max_iter):
+        new = d[:, medoids[1]] < d[:, medoids[0]]
+        if second is not None and (new == second).all():
+            break
+        second = new
+        if second.all() or not second.any():
+            break
+        medoids = [
+            int(np.flatnonzero(p)[np.argmin(d[np.ix_(p, p)].sum(1))]) for p in (~second, second)
+        ]
+    return second
+
+
+def path_separation(d: np.ndarray, second: np.ndarray) -> float:
+    """Median path distance across two parts over the larger median inside a part.
+
+    ``d`` from :func:`path_distances`, ``second`` the mask of one part (both parts of
+    two or more). Scale-free: the distances of one figure drawn with the body's
+    jitter and of two concentric circles both scale with the workspace.
+    """
+    inside = []
+    for p in (~second, second):
+        block = d[np.ix_(p, p)]
+        inside.append(float(np.median(block[np.triu_indices(len(block), 1)])))
+    across = float(np.median(d[np.ix_(~second, second)]))
+    return across / max(max(inside), 1e-12 * (across + 1e-300))
+
+
 #: Development seeds 0-79 of ``gavagai generate``, every pair of pieces of one
 #: framing and contact when the join starts: of the 21 pairs of two tasks that
 #: share a trigger (by coincidence: every other group is triggered in that
@@ -296,6 +369,15 @@ class ContextRegrouping:
         Both parts of a split have at least this many members: the mixing of two
         parts of two is 0 by chance too often (development seeds: three true tasks
         split 2 + 2 or 2 + 3 at ratio 8).
+    path_separation : float or None
+        Where the end points give no split, a split by route (two-medoids of the
+        members' paths, :func:`path_distances`) needs the median path distance
+        across the parts this many times the larger median inside a part
+        (:func:`path_separation`), and one part a trigger of its own. 4: on
+        development seeds 0-79 (the default grouping's groups of six or more,
+        docs/learners.md, "Two routes"), the candidates with a trigger of their
+        own were one task up to 3.03 and two tasks at 2.78, 4.11, 6.33 and 7.40.
+        None: no split by route.
 
     Attributes
     ----------
@@ -312,16 +394,23 @@ class ContextRegrouping:
     """
 
     def __init__(
-        self, min_mixing: float = 0.5, end_separation: float = 5.0, min_part: int = 3
+        self,
+        min_mixing: float = 0.5,
+        end_separation: float = 5.0,
+        min_part: int = 3,
+        path_separation: float | None = 4.0,
     ) -> None:
         self.min_mixing = min_mixing
         self.end_separation = end_separation
         self.min_part = min_part
+        self.path_separation = path_separation
 
     def check_params(self) -> ContextRegrouping:
         """Raise ``ValueError`` naming the first parameter that is out of range."""
-        for name in ("min_mixing", "end_separation"):
+        for name in ("min_mixing", "end_separation", "path_separation"):
             v = getattr(self, name)
+            if name == "path_separation" and v is None:
+                continue
             if (
                 isinstance(v, bool)
                 or not isinstance(v, int | float)
@@ -384,13 +473,11 @@ class ContextRegrouping:
         while g < len(framings):
             members = np.flatnonzero(labels == g)
             second = self._two_places(members, ends[framings[g]])
-            if second is not None and paths is not None:
-                e = np.asarray(ends[framings[g]], float)[members]
+            if paths is not None:
                 own_paths = [np.asarray(paths[framings[g]][i], float) for i in members]
-                if off_path(e, own_paths, second) <= OFF_PATH:
-                    second = None  # one figure, entered at one of two places
-                elif end_gap(e, own_paths, second) < MIN_END_GAP:
-                    second = None  # one place, within the body's precision
+                second = self._guarded(second, members, ends[framings[g]], own_paths)
+                if second is None:
+                    second = self._two_routes(own_paths)
             if second is None:
                 g += 1
                 continue
@@ -415,6 +502,30 @@ class ContextRegrouping:
         if min(second.sum(), (~second).sum()) < self.min_part:
             return None
         return second if end_separation(e, second) >= self.end_separation else None
+
+    @staticmethod
+    def _guarded(second, members, ends, own_paths) -> np.ndarray | None:
+        """``second`` unless one part ends on the other's figure or in its place."""
+        if second is None:
+            return None
+        e = np.asarray(ends, float)[members]
+        if off_path(e, own_paths, second) <= OFF_PATH:
+            return None  # one figure, entered at one of two places
+        if end_gap(e, own_paths, second) < MIN_END_GAP:
+            return None  # one place, within the body's precision
+        return second
+
+    def _two_routes(self, own_paths) -> np.ndarray | None:
+        """The second part of a split of a group by its paths (in the group's
+        framing, the hand's position), or None: two figures that agree in
+        direction, such as concentric circles, end anywhere on them."""
+        if self.path_separation is None or len(own_paths) < 2 * self.min_part:
+            return None
+        d = path_distances([p[:, :2] for p in own_paths])
+        second = two_medoids(d)
+        if second is None or min(second.sum(), (~second).sum()) < self.min_part:
+            return None
+        return second if path_separation(d, second) >= self.path_separation else None
 
     def _join(self, blocks, own, framings, contact, overrules) -> list[list[int]]:
         pieces = [[g] for g in range(len(framings))]  # groups in each joined group

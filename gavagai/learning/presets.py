@@ -156,6 +156,7 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
     min_mixing: float = 0.5,
     end_separation: float = 5.0,
     split_min_part: int = 3,
+    path_separation: float | None = 4.0,
     adopt: bool = True,
     effects: bool = True,
     reassign: bool = True,
@@ -197,7 +198,9 @@ def default_learner(  # noqa: PLR0913 (keyword-only learner parameters)
         goals=goals,
         contact=contact,
         regroup=(
-            ContextRegrouping(min_mixing, end_separation, split_min_part).check_params()
+            ContextRegrouping(
+                min_mixing, end_separation, split_min_part, path_separation
+            ).check_params()
             if regroup
             else None
         ),
