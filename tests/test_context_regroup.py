@@ -369,8 +369,9 @@ def test_a_reach_whose_ends_differ_by_noise_alone_is_not_split():
     """Every reach ends on its target within 0.1 mm: two-means still finds two
     "places" far apart in units of their tiny spread, and the parts' contexts
     differ (two triggers, as a chance split of one task's demonstrations can
-    look). Over a path of 2 m the gap is nothing: no split. Scaled up to 20 cm
-    apart, the same ends are split."""
+    look). Over a path of 2 m the gap is nothing: no split, neither by end nor by
+    route (the two bundles of paths are as far apart, a ratio above 4 as well).
+    Scaled up to 20 cm apart, the same ends are split."""
     rng = np.random.default_rng(12)
     target = np.array([-1.8, 2.0])
     origin = target + np.array([2.0, 0.0])  # each path a 2 m reach

@@ -225,8 +225,14 @@ def end_gap(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) -
     (the hand's position in the framing).
     """
     gap = float(np.linalg.norm(ends[~second].mean(0) - ends[second].mean(0)))
-    lengths = [np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1).sum() for p in paths]
-    return gap / max(float(np.median(lengths)), 1e-12 * (gap + 1e-300))
+    return gap / max(_median_length(paths), 1e-12 * (gap + 1e-300))
+
+
+def _median_length(paths: Sequence[np.ndarray]) -> float:
+    """Median length of ``paths``, summed over their first two coordinates."""
+    return float(
+        np.median([np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1).sum() for p in paths])
+    )
 
 
 def off_path(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) -> float:
@@ -525,7 +531,12 @@ class ContextRegrouping:
         second = two_medoids(d)
         if second is None or min(second.sum(), (~second).sum()) < self.min_part:
             return None
-        return second if path_separation(d, second) >= self.path_separation else None
+        if path_separation(d, second) < self.path_separation:
+            return None
+        across = float(np.median(d[np.ix_(~second, second)]))
+        if across < MIN_END_GAP * _median_length(own_paths):
+            return None  # one route, within the body's precision (as :func:`end_gap`)
+        return second
 
     def _join(self, blocks, own, framings, contact, overrules) -> list[list[int]]:
         pieces = [[g] for g in range(len(framings))]  # groups in each joined group
