@@ -474,6 +474,26 @@ def test_one_circle_or_one_trigger_is_not_split_by_route():
     assert ContextRegrouping().fit(x, labels, [0], [False], CHANNELS, [ends], [paths]).split_ == []
 
 
+def test_reaches_to_one_target_from_two_start_regions_are_not_split_by_route():
+    """Reaches to one fixed target from starts left and right of it (a start box
+    split in two, as the start channel then tells the parts apart: reporting seed
+    1007): two clear routes, but every movement ends in one place, so no split.
+    The same routes ending 5 % of their length apart are two routes."""
+    rng = np.random.default_rng(24)
+    target = np.array([0.5, 1.5])
+    starts = np.vstack(
+        [rng.normal([-0.5, 0.5], 0.03, (6, 2)), rng.normal([1.5, 0.5], 0.03, (6, 2))]
+    )
+    paths = [np.linspace(s, target, 90) + rng.normal(0, 1e-4, (90, 2)) for s in starts]
+    ends = np.array([p[-1] for p in paths])
+    x = np.vstack([_contexts(rng, 6, 0), _contexts(rng, 6, 1)])
+    m = ContextRegrouping().fit(x, np.zeros(12, int), [0], [False], CHANNELS, [ends], [paths])
+    assert m.split_ == [] and m.n_groups_ == 1
+    spread = [np.linspace(s, target + rng.normal(0, 0.05 * 1.4, 2), 90) for s in starts]
+    second = ContextRegrouping()._two_routes(spread)
+    assert second is not None and len(set(second[:6])) == 1 and second[0] != second[6]
+
+
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), True, "0.5"])
 def test_bad_min_mixing_is_refused_when_the_learner_is_built(bad):
     with pytest.raises(ValueError, match="min_mixing"):

@@ -252,8 +252,9 @@ def off_path(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) 
 
 
 #: States of a path at most this many, evenly by index, look for their nearest
-#: state on another path (:func:`path_distances`): a median of 64 is as good a
-#: summary as one of all ~180, and 100 members cost 100 x 6400 queries, not 1.8 M.
+#: state on another path (:func:`path_distances`): 100 members cost 100 x 6400
+#: queries, not 1.8 M, and the medians barely move (development seeds 34 and 57:
+#: :func:`path_separation` 7.41 and 6.44, against 7.40 and 6.33 with every state).
 PATH_QUERIES = 64
 
 
@@ -268,15 +269,12 @@ def path_distances(paths: Sequence[np.ndarray], max_queries: int = PATH_QUERIES)
     m = len(paths)
     trees = [cKDTree(p) for p in paths]
     picks = [p[np.unique(np.linspace(0, len(p) - 1, max_queries).astype(int))] for p in paths]
-    counts = np.array([len(q) for q in picks])
+    cuts = np.cumsum([len(q) for q in picks])[:-1]
     queries = np.concatenate(picks)
-    owner = np.repeat(np.arange(m), counts)
     d = np.zeros((m, m))
     for j, tree in enumerate(trees):
-        near = tree.query(queries)[0]
-        for i in range(m):
-            if i != j:
-                d[i, j] = np.median(near[owner == i])
+        d[:, j] = [np.median(near) for near in np.split(tree.query(queries)[0], cuts)]
+    np.fill_diagonal(d, 0.0)
     return (d + d.T) / 2
 
 
@@ -382,7 +380,8 @@ class ContextRegrouping:
         (:func:`path_separation`), and one part a trigger of its own. 4: on
         development seeds 0-79 (the default grouping's groups of six or more,
         docs/learners.md, "Two routes"), the candidates with a trigger of their
-        own were one task up to 3.03 and two tasks at 2.78, 4.11, 6.33 and 7.40.
+        own were one task up to 3.03 and two tasks at 2.23-2.78, 4.11, 6.33 and
+        7.40.
         None: no split by route.
 
     Attributes
@@ -524,9 +523,21 @@ class ContextRegrouping:
     def _two_routes(self, own_paths) -> np.ndarray | None:
         """The second part of a split of a group by its paths (in the group's
         framing, the hand's position), or None: two figures that agree in
-        direction, such as concentric circles, end anywhere on them."""
+        direction, such as concentric circles, end anywhere on them.
+
+        Never for movements that all end in one place (RMS spread of the ends
+        below :data:`MIN_END_GAP` of the median path length): they converge on one
+        goal, and their routes differ by where the hand started, which the start
+        channel shows as a trigger of its own. Development seeds 0-79: the five
+        one-task candidates with the highest ratios and a trigger of their own
+        (reaches and pushes, 2.7-3.5) had ends spread 0-0.6 % of their length;
+        the two-task splits 2.1 % and 3.1 %.
+        """
         if self.path_separation is None or len(own_paths) < 2 * self.min_part:
             return None
+        length = _median_length(own_paths)
+        if _rms(np.array([p[-1, :2] for p in own_paths])) < MIN_END_GAP * length:
+            return None  # one goal: routes that differ by where the hand started
         d = path_distances([p[:, :2] for p in own_paths])
         second = two_medoids(d)
         if second is None or min(second.sum(), (~second).sum()) < self.min_part:
@@ -534,7 +545,7 @@ class ContextRegrouping:
         if path_separation(d, second) < self.path_separation:
             return None
         across = float(np.median(d[np.ix_(~second, second)]))
-        if across < MIN_END_GAP * _median_length(own_paths):
+        if across < MIN_END_GAP * length:
             return None  # one route, within the body's precision (as :func:`end_gap`)
         return second
 
