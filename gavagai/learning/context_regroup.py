@@ -380,9 +380,8 @@ class ContextRegrouping:
         (:func:`path_separation`), and one part a trigger of its own. 4: on
         development seeds 0-79 (the default grouping's groups of six or more,
         docs/learners.md, "Two routes"), the candidates with a trigger of their
-        own were one task up to 3.03 and two tasks at 2.23-2.78, 4.11, 6.33 and
-        7.40.
-        None: no split by route.
+        own were one task up to 3.48 (2.99 past the one-place guard) and two
+        tasks at 2.17-2.79, 4.01, 6.44 and 7.41. None: no split by route.
 
     Attributes
     ----------
@@ -528,10 +527,11 @@ class ContextRegrouping:
         Never for movements that all end in one place (RMS spread of the ends
         below :data:`MIN_END_GAP` of the median path length): they converge on one
         goal, and their routes differ by where the hand started, which the start
-        channel shows as a trigger of its own. Development seeds 0-79: the five
+        channel shows as a trigger of its own. Development seeds 0-79: the two
         one-task candidates with the highest ratios and a trigger of their own
-        (reaches and pushes, 2.7-3.5) had ends spread 0-0.6 % of their length;
-        the two-task splits 2.1 % and 3.1 %.
+        (a push at 3.48, a reach at 3.13) had ends spread 0.3 % and 0 % of their
+        length, the two-task splits 2.1 % and 3.1 %; past the guard, one task
+        reaches 2.99.
         """
         if self.path_separation is None or len(own_paths) < 2 * self.min_part:
             return None
