@@ -257,6 +257,11 @@ def off_path(ends: np.ndarray, paths: Sequence[np.ndarray], second: np.ndarray) 
 #: :func:`path_separation` 7.41 and 6.44, against 7.40 and 6.33 with every state).
 PATH_QUERIES = 64
 
+#: Larger groups query fewer states per path, so that a group costs at most about
+#: ``PATH_QUERY_BUDGET`` x m queries (m members; never under 8 per path): the cost
+#: of a group of 100 at 64, and a group of 1000 about 8 M queries, not 64 M.
+PATH_QUERY_BUDGET = 6400
+
 
 def path_distances(paths: Sequence[np.ndarray], max_queries: int = PATH_QUERIES) -> np.ndarray:
     """Symmetric (m, m) distances between ``paths`` (m arrays (T_i, d)).
@@ -269,11 +274,16 @@ def path_distances(paths: Sequence[np.ndarray], max_queries: int = PATH_QUERIES)
     m = len(paths)
     trees = [cKDTree(p) for p in paths]
     picks = [p[np.unique(np.linspace(0, len(p) - 1, max_queries).astype(int))] for p in paths]
-    cuts = np.cumsum([len(q) for q in picks])[:-1]
+    counts = np.array([len(q) for q in picks])
+    owner = np.repeat(np.arange(m), counts)
+    first = np.cumsum(counts) - counts
+    low, high = first + (counts - 1) // 2, first + counts // 2  # the middle one or two
     queries = np.concatenate(picks)
     d = np.zeros((m, m))
     for j, tree in enumerate(trees):
-        d[:, j] = [np.median(near) for near in np.split(tree.query(queries)[0], cuts)]
+        near = tree.query(queries)[0]
+        near = near[np.lexsort((near, owner))]  # sorted within each member's run
+        d[:, j] = (near[low] + near[high]) / 2  # each member's median, as np.median
     np.fill_diagonal(d, 0.0)
     return (d + d.T) / 2
 
@@ -538,7 +548,8 @@ class ContextRegrouping:
         length = _median_length(own_paths)
         if _rms(np.array([p[-1, :2] for p in own_paths])) < MIN_END_GAP * length:
             return None  # one goal: routes that differ by where the hand started
-        d = path_distances([p[:, :2] for p in own_paths])
+        queries = min(PATH_QUERIES, max(8, PATH_QUERY_BUDGET // len(own_paths)))
+        d = path_distances([p[:, :2] for p in own_paths], queries)
         second = two_medoids(d)
         if second is None or min(second.sum(), (~second).sum()) < self.min_part:
             return None
