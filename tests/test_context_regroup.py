@@ -439,6 +439,14 @@ def test_two_medoids_does_not_depend_on_the_order():
     np.testing.assert_array_equal(same[np.ix_(perm, perm)], again[:, None] == again[None, :])
 
 
+def test_paths_of_one_state_are_not_split_by_route():
+    """Six "paths" of one state each, in two places (a route ratio of 14 without the
+    guard): no route to compare (the median path length is 0), so no split by
+    route; the end split, at its own ratio of 5, decides such a group."""
+    points = np.array([[0, 0], [0, 0.1], [0.1, 0], [1, 1], [1, 1.1], [1.1, 1]], float)
+    assert ContextRegrouping()._two_routes([p[None] for p in points]) is None
+
+
 def _two_circle_tasks(rng, inner: float, words=(0, 1), n: int = 6):
     """Cw circles about the origin of radius 0.48 and ``inner`` (development seed 57:
     0.48 and 0.27), each from a random phase with the body's jitter: their

@@ -546,6 +546,8 @@ class ContextRegrouping:
         if self.path_separation is None or len(own_paths) < 2 * self.min_part:
             return None
         length = _median_length(own_paths)
+        if not length > 0:
+            return None  # paths of one state: no route to compare (the end split's case)
         if _rms(np.array([p[-1, :2] for p in own_paths])) < MIN_END_GAP * length:
             return None  # one goal: routes that differ by where the hand started
         queries = min(PATH_QUERIES, max(8, PATH_QUERY_BUDGET // len(own_paths)))
