@@ -553,7 +553,7 @@ class ContextRegrouping:
         queries = min(PATH_QUERIES, max(8, PATH_QUERY_BUDGET // len(own_paths)))
         d = path_distances([p[:, :2] for p in own_paths], queries)
         second = two_medoids(d)
-        if second is None or min(second.sum(), (~second).sum()) < self.min_part:
+        if min(second.sum(), (~second).sum()) < self.min_part:
             return None
         if path_separation(d, second) < self.path_separation:
             return None
