@@ -10,7 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gavagai.perception.dtw import dtw_distance, pairwise_dtw
-from gavagai.perception.projector import PrototypeProjector, gesture_features, k_medoids
+from gavagai.perception.projector import (
+    NEIGHBOUR_FLOOR,
+    PrototypeProjector,
+    gesture_features,
+    k_medoids,
+)
 
 
 def shape_family(kind: str, rng: np.random.Generator, n: int) -> list[np.ndarray]:
@@ -167,6 +172,43 @@ def test_neighbour_width_is_a_quantile_of_nearest_neighbour_distances(episode, q
     assert proj.sigma_ == pytest.approx(float(np.quantile(d.min(axis=1), q)))
 
 
+def near_copies(rng: np.random.Generator, noise: float) -> list[np.ndarray]:
+    """Three copies each of a circle and a zigzag, ``noise`` apart: one recording
+    replayed, as a fake microphone does."""
+    out = []
+    for kind in ("circle", "zigzag"):
+        base = shape_family(kind, rng, 1)[0]
+        out += [base + noise * rng.standard_normal(base.shape) for _ in range(3)]
+    return out
+
+
+def test_neighbour_width_is_floored_against_near_copies():
+    rng = np.random.default_rng(3)
+    seqs = near_copies(rng, 1e-4)
+    proj = PrototypeProjector(16, width="neighbour", quantile=1.0, at_most=True).fit(seqs)
+    d = pairwise_dtw(seqs)
+    median = float(np.median(d[np.triu_indices(6, 1)]))
+    np.fill_diagonal(d, np.inf)
+    assert d.min(axis=1).max() < 0.01 * NEIGHBOUR_FLOOR * median  # the rule alone collapses
+    assert proj.sigma_ == pytest.approx(NEIGHBOUR_FLOOR * median)
+    # A new circle, as unlike the copies as a circle of the fixture's family,
+    # keeps a feature for its own kind and none for the other.
+    new = shape_family("circle", rng, 1)[0]
+    z = proj.transform([new])[0]
+    assert z[:3].max() > 0.1 and z[3:].max() < 1e-6, z
+
+
+def test_neighbour_width_with_twins_and_with_one_sequence_repeated():
+    rng = np.random.default_rng(4)
+    twins = near_copies(rng, 0.0)  # each sequence has an identical twin
+    proj = PrototypeProjector(16, width="neighbour", quantile=1.0, at_most=True).fit(twins)
+    d = pairwise_dtw(twins)
+    pairs = d[np.triu_indices(6, 1)]
+    assert proj.sigma_ == pytest.approx(NEIGHBOUR_FLOOR * float(np.median(pairs[pairs > 0])))
+    same = [twins[0]] * 4
+    assert PrototypeProjector(3, width="neighbour").fit(same).sigma_ == 1.0
+
+
 def test_at_most_makes_every_sequence_a_prototype_when_there_are_few(episode):
     seqs, _ = episode
     proj = PrototypeProjector(16, width="neighbour", quantile=1.0, at_most=True).fit(seqs[:5])
@@ -199,9 +241,11 @@ def test_max_fit_finds_prototypes_among_a_seeded_draw(episode):
     assert len(drawn) == 9 and np.all(np.diff(drawn) > 0)
     assert set(proj.prototype_indices_) <= set(drawn)
     # The same as fitting on the drawn sequences alone, for the width ...
+    # (here the median nearest distance is under the floor: 0.030 against 0.031)
     d = pairwise_dtw([seqs[i] for i in drawn])
+    floor = NEIGHBOUR_FLOOR * float(np.median(d[np.triu_indices(9, 1)]))
     np.fill_diagonal(d, np.inf)
-    assert proj.sigma_ == pytest.approx(float(np.median(d.min(axis=1))))
+    assert proj.sigma_ == pytest.approx(max(float(np.median(d.min(axis=1))), floor))
     # ... and the three separated shapes still get one prototype each.
     assert sorted(labels[proj.prototype_indices_]) == [0, 1, 2]
     again = PrototypeProjector(3, width="neighbour", random_state=1, max_fit=9).fit(seqs)

@@ -28,6 +28,18 @@ from gavagai.perception.dtw import pairwise_dtw
 
 __all__ = ["PrototypeProjector", "gesture_features", "k_medoids"]
 
+#: The ``"neighbour"`` width is at least this share of the median distance between
+#: two distinct fitted sequences. Only near-copies bring it down there: a studio
+#: lesson whose fake microphone replayed one file per word gave nearest distances
+#: of 0.1-1.4 DTW units against 78 between the words, and a new recording of a
+#: word 4 units from its own lay 16-25 widths from every prototype, where all its
+#: kernel features vanish and the selector no longer hears the word. On the
+#: development experiments (random 0-79, experiments 1, 2 and 2-beyond; 92 with
+#: speech, 73 with gestures) the width over that median was 0.455 at least for
+#: speech and 0.050 for gestures (distinct LASA shapes, each drawn alike), so the
+#: floor binds on none of them.
+NEIGHBOUR_FLOOR = 0.04
+
 
 def k_medoids(
     distances: np.ndarray,
@@ -108,7 +120,9 @@ class PrototypeProjector:
         the ``quantile`` of every fitted sequence's distance to its nearest other
         fitted sequence (positive distances only), defined however many of the
         sequences are prototypes -- the scale at which two perceptions count as
-        alike (see :data:`gavagai.perception.context` for the measurement).
+        alike (see :data:`gavagai.perception.context` for the measurement) --
+        and at least :data:`NEIGHBOUR_FLOOR` of the median distance between
+        distinct sequences, against near-copies.
     quantile : float
         Quantile in (0, 1] of the ``"neighbour"`` rule.
     at_most : bool
@@ -195,7 +209,7 @@ class PrototypeProjector:
         return np.sort(rng.choice(n, int(self.max_fit), replace=False))
 
     def _learned_width(self, dist: np.ndarray, idx: np.ndarray) -> float:
-        """Sigma from the fitted sequences' distances (the ``width`` rule); 1 if none."""
+        """Sigma from the fitted sequences' distances (the ``width`` rule); 1 if none differ."""
         if self.width == "prototype":
             others = np.setdiff1d(np.arange(len(dist)), idx)
             nearest = dist[np.ix_(others, idx)].min(axis=1) if others.size else np.zeros(0)
@@ -208,7 +222,12 @@ class PrototypeProjector:
         d = dist + np.diag(np.full(len(dist), np.inf))
         nearest = d.min(axis=1)
         positive = nearest[np.isfinite(nearest) & (nearest > 0)]
-        return float(np.quantile(positive, self.quantile)) if positive.size else 1.0
+        pairs = dist[np.triu_indices(len(dist), 1)]
+        pairs = pairs[np.isfinite(pairs) & (pairs > 0)]
+        if not pairs.size:  # every sequence alike: every feature is 1 whatever the width
+            return 1.0
+        floor = NEIGHBOUR_FLOOR * float(np.median(pairs))
+        return max(float(np.quantile(positive, self.quantile)) if positive.size else 0.0, floor)
 
     def distances(self, sequences: Sequence[np.ndarray]) -> np.ndarray:
         """DTW distance of every sequence to every prototype, shape (n, n_prototypes)."""
