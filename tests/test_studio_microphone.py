@@ -34,15 +34,23 @@ pytestmark = pytest.mark.slow
 WORDS = {"circle": "flower", "square": "point"}
 
 
-def spoken_wav(folder, word: str):
-    """What the fake microphone plays: a pause, the word, a longer pause. The file
-    starts when the page opens the microphone and the recording when its audio
-    graph runs; the lead pause covers the delay between them on a loaded machine."""
+def spoken_wav(folder, word: str, rng: np.random.Generator):
+    """What the fake microphone plays: a pause, the word as a person says it once, a
+    longer pause. The file starts when the page opens the microphone and the
+    recording when its audio graph runs; the lead pause covers the delay between
+    them on a loaded machine. Each file is a new utterance (:class:`speech.Speaker`'s
+    variation in rate, pitch and loudness), as a teacher never says a word twice
+    alike: with one file per word the recordings differed only by the fake device's
+    phase, the learner's speech width came from those near-copies (0.17 DTW units
+    against 78 between the words, in a local run) and a test recording 4 units
+    from its word lay 25 widths from every prototype, where the kernel features
+    vanish and the object and hand columns choose: the likely cause of the circle
+    selecting the square's group in CI (stop 25)."""
     sr = speech.SAMPLE_RATE
-    wave = speech.synthesize(word)
+    wave = speech.Speaker().say(word, rng=rng)
     pad = np.zeros(int(0.2 * sr), np.float32)
     wav = np.concatenate([pad, pad, pad, wave, *[pad] * 6])
-    path = folder / f"{word}.wav"
+    path = folder / f"{word}-{len(list(folder.glob(f'{word}-*.wav')))}.wav"
     sf.write(path, np.round(wav * 32767).astype(np.int16), sr, subtype="PCM_16")
     return path
 
@@ -85,11 +93,14 @@ async def teach_words(p, server, tmp_path, out: dict) -> None:
     the same phase and came out identical, which no speaker does: the learner's
     speech width, measured among them, then collapsed, and a later recording of
     the same word in another browser looked like neither word (the test's
-    circle selected the square's group, once in eight runs)."""
+    circle selected the square's group, once in eight runs). The fake device's
+    phase still repeated across browsers, which is why each file is now a new
+    utterance (:func:`spoken_wav`)."""
     places = arrangements(np.random.default_rng(5))
+    voice = np.random.default_rng(6)
     for task, word in WORDS.items():
         for i, (obj, start) in enumerate(places):
-            browser = await launch(p, spoken_wav(tmp_path, word))
+            browser = await launch(p, spoken_wav(tmp_path, word, voice))
             page = await open_page(browser, server.url)
             await arrange(page, obj, start)
             out["recordings"].append(await record(page))
@@ -105,11 +116,12 @@ async def teach_words(p, server, tmp_path, out: dict) -> None:
 
 
 async def say_and_test(p, server, tmp_path, out: dict) -> None:
+    voice = np.random.default_rng(7)
     for task, obj, start in (
         ("circle", (0.3, 1.4), (0.1, -1.35)),
         ("square", (-0.4, 1.7), (0.0, -1.4)),
     ):
-        browser = await launch(p, spoken_wav(tmp_path, WORDS[task]))
+        browser = await launch(p, spoken_wav(tmp_path, WORDS[task], voice))
         page = await open_page(browser, server.url)
         await arrange(page, obj, start)
         await record(page)
