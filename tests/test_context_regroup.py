@@ -171,6 +171,10 @@ def test_a_group_that_ends_in_two_places_with_two_triggers_is_split():
     m = _regroup(x, np.zeros(12, int), ends)
     np.testing.assert_array_equal(m.labels_, np.repeat([0, 1], 6))
     assert m.split_ == [(0, 6, 6)] and m.joined_ == []
+    (rule,) = m.split_rules_
+    assert rule["rule"] == "ends" and rule["separation"] >= 5.0
+    assert rule["separation"] == end_separation(ends, m.labels_ == 1)
+    assert m.splits_of_ == [[rule], [rule]]
     paths = [np.vstack([np.zeros(2), e]) for e in ends]  # straight from the object
     m = ContextRegrouping().fit(x, np.zeros(12, int), [0], [True], CHANNELS, [ends], [paths])
     assert m.split_ == [(0, 6, 6)]
@@ -467,6 +471,8 @@ def test_concentric_circles_with_two_triggers_are_split_by_route():
     m = fit(x, labels, [0], [False], CHANNELS, [ends], [paths])
     np.testing.assert_array_equal(m.labels_, np.repeat([0, 1], 6))
     assert m.split_ == [(0, 6, 6)]
+    assert m.split_rules_[0]["rule"] == "route" and m.split_rules_[0]["separation"] >= 4.0
+    assert m.splits_of_ == [m.split_rules_] * 2
     off = ContextRegrouping(path_separation=None).fit
     assert off(x, labels, [0], [False], CHANNELS, [ends], [paths]).split_ == []
     # The ends alone say nothing: they lie anywhere on the two circles.
@@ -638,7 +644,7 @@ def test_two_pushes_that_stop_at_different_distances_are_split_end_to_end():
 def test_the_report_says_which_groups_were_joined_or_split():
     from types import SimpleNamespace
 
-    from gavagai.evaluation.report import _groups
+    from gavagai.evaluation.report import _groups, _groups_markdown
 
     # The grouping found groups 0 (demos 0-3) and 1 (4-5) and 2 (6-7); the regrouping
     # split group 0 in two and joined 1 and 2.
@@ -652,6 +658,20 @@ def test_the_report_says_which_groups_were_joined_or_split():
     demos = [SimpleNamespace(id=f"d{i}", task="t") for i in range(8)]
     out = _groups(SimpleNamespace(learner=learner), demos)
     assert [(g.pieces, g.split) for g in out] == [(1, True), (1, True), (2, False)]
+    # With the rule of the split, a member marked as moved in by reassignment (d1)
+    # and one adopted (d7, which the grouping left out): neither counts as a piece
+    # joined (with d7, group 2 would count the grouping's "-1" as a third piece).
+    learner.grouping_.labels_ = np.array([0, 0, 0, 0, 1, 1, 2, -1])
+    learner.reassigned_, learner.adopted_ = np.array([1]), np.array([7])
+    rule = {"rule": "route", "separation": 6.4412}
+    learner.regroup_ = SimpleNamespace(splits_of_=[[rule], [rule], []])
+    out = _groups(SimpleNamespace(learner=learner), demos)
+    assert [(g.pieces, g.split) for g in out] == [(1, True), (1, True), (2, False)]
+    assert out[0].split_by == [{"rule": "route", "separation": 6.441}] and out[2].split_by == []
+    assert [(g.reassigned, g.adopted) for g in out] == [(["d1"], []), ([], []), ([], ["d7"])]
+    text = "\n".join(_groups_markdown("default", [g.to_json() for g in out]))
+    assert "0 (split by context: route, separation 6.44)" in text
+    assert "d1 (t moved in)" in text and "d7 (t adopted)" in text and "d6 (t)," in text
     learner.regroup_ = None
     assert [(g.pieces, g.split) for g in _groups(SimpleNamespace(learner=learner), demos)] == [
         (1, False)

@@ -107,7 +107,11 @@ class GroupSummary:
 
     ``pieces``: how many of the grouping's groups the learner's regrouping by context
     joined into this one (1: none joined); ``split``: whether it is a part of a
-    grouping's group that the regrouping split (:mod:`gavagai.learning.context_regroup`).
+    grouping's group that the regrouping split (:mod:`gavagai.learning.context_regroup`);
+    ``split_by``: the rule of each split that made it (``"ends"`` or ``"route"``)
+    and its separation; ``reassigned`` and ``adopted``: the members that the
+    learner's reassignment moved here from another group, and that its adoption
+    gave this group after the grouping had left them out.
     """
 
     group: int
@@ -116,6 +120,9 @@ class GroupSummary:
     true_tasks: list[str]
     pieces: int = 1
     split: bool = False
+    split_by: list[dict] = dataclasses.field(default_factory=list)
+    reassigned: list[str] = dataclasses.field(default_factory=list)
+    adopted: list[str] = dataclasses.field(default_factory=list)
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
@@ -205,15 +212,30 @@ def _groups(result, demos) -> list[GroupSummary]:
 
     def summary(g: int, framing, members: np.ndarray) -> GroupSummary:
         ids, tasks = [demos[i].id for i in members], [demos[i].task for i in members]
-        return GroupSummary(g, framing, ids, tasks, *origin(g))
+        return GroupSummary(g, framing, ids, tasks, *origin(g), *moved(members))
 
-    def origin(g: int) -> tuple[int, bool]:
-        """How many grouping groups this one joins, and whether it is part of a split one."""
+    def moved(members: np.ndarray) -> tuple[list[dict], list[str], list[str]]:
+        """The splits behind a group, its members moved in and adopted."""
+        out = []
+        for name in ("reassigned_", "adopted_"):
+            rows = set(np.asarray(getattr(L, name, ()), int).tolist())
+            out.append([demos[i].id for i in members if i in rows])
+        return out
+
+    def origin(g: int) -> tuple[int, bool, list[dict]]:
+        """How many grouping groups this one joins, whether it is part of a split one,
+        and the splits that made it."""
         if getattr(L, "regroup_", None) is None or g < 0:
-            return 1, False
+            return 1, False, []
         first, here = np.asarray(L.grouping_.labels_), L.labels_ == g
+        for name in ("reassigned_", "adopted_"):  # members that came after the regrouping
+            here[np.asarray(getattr(L, name, ()), int)] = False
         sources = np.unique(first[here])
-        return len(sources), bool(np.any(np.isin(first, sources) & ~here))
+        rules = [
+            {"rule": r["rule"], "separation": round(float(r["separation"]), 3)}
+            for r in getattr(L.regroup_, "splits_of_", [[]] * L.n_groups_)[g]
+        ]
+        return len(sources), bool(np.any(np.isin(first, sources) & ~here)), rules
 
     out = [
         summary(g, L.group_framings_[g], np.flatnonzero(L.labels_ == g)) for g in range(L.n_groups_)
@@ -313,17 +335,26 @@ def _shared_policies_markdown(L: dict) -> list[str]:
     ]
 
 
+def _split_note(rules: list[dict]) -> str:
+    """The label's note on the splits that made a group: rule and separation of each."""
+    how = "; ".join(f"{r['rule']}, separation {r['separation']:.2f}" for r in rules)
+    return f" (split by context: {how})" if how else " (split by context)"
+
+
 def _groups_markdown(name: str, groups: list[dict]) -> list[str]:
     rows = []
     for gr in groups:
         label = "ungrouped" if gr["group"] < 0 else str(gr["group"])
-        members = ", ".join(
-            f"{m} ({t})" for m, t in zip(gr["members"], gr["true_tasks"], strict=True)
-        )
         if gr.get("pieces", 1) > 1:
             label += f" (joined from {gr['pieces']} by context)"
         if gr.get("split"):
-            label += " (split by context)"
+            label += _split_note(gr.get("split_by", []))
+        marks = {m: " moved in" for m in gr.get("reassigned", [])}
+        marks |= {m: " adopted" for m in gr.get("adopted", [])}
+        members = ", ".join(
+            f"{m} ({t}{marks.get(m, '')})"
+            for m, t in zip(gr["members"], gr["true_tasks"], strict=True)
+        )
         rows.append([label, gr["framing"] or "-", members])
     header = ["group", "framing", "members (true task)"]
     return [f"**{name} learner**", "", *markdown_table(header, rows, "r"), ""]

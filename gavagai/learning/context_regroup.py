@@ -403,6 +403,13 @@ class ContextRegrouping:
     n_groups_ : int
     split_ : list of tuple
         ``(input group, size of one part, size of the other)`` for each split.
+    split_rules_ : list of dict
+        For each split of ``split_``, the rule that cut it: ``{"rule": "ends"}``
+        (two places, ``separation`` :func:`end_separation`) or ``{"rule":
+        "route"}`` (two routes, ``separation`` :func:`path_separation`).
+    splits_of_ : list of list of dict
+        For each group, the entries of ``split_rules_`` that cut the groups it was
+        made from (empty: no split made it), for the report.
     joined_ : list of tuple
         The groups (after splitting) joined into one, one tuple per joined group.
     """
@@ -465,7 +472,9 @@ class ContextRegrouping:
         labels = np.asarray(labels, int).copy()
         framings = [int(f) for f in framings]
         contact = [bool(c) for c in contact]
-        self.split_, self.joined_ = [], []
+        self.split_, self.split_rules_, self.joined_ = [], [], []
+        self._history = [[] for _ in framings]  # per group (growing list): its splits
+        self._ratio = None  # the separation of the last candidate split
         keep = labels >= 0
         if keep.any():
             x = np.asarray(contexts, float)
@@ -486,12 +495,12 @@ class ContextRegrouping:
         g = 0
         while g < len(framings):
             members = np.flatnonzero(labels == g)
-            second = self._two_places(members, ends[framings[g]])
+            second, rule = self._two_places(members, ends[framings[g]]), "ends"
             if paths is not None:
                 own_paths = [np.asarray(paths[framings[g]][i], float) for i in members]
                 second = self._guarded(second, members, ends[framings[g]], own_paths)
                 if second is None:
-                    second = self._two_routes(own_paths)
+                    second, rule = self._two_routes(own_paths), "route"
             if second is None:
                 g += 1
                 continue
@@ -502,6 +511,9 @@ class ContextRegrouping:
                 g += 1
                 continue
             self.split_.append((g, int((~second).sum()), int(second.sum())))
+            self.split_rules_.append({"rule": rule, "separation": self._ratio})
+            self._history[g] = [*self._history[g], self.split_rules_[-1]]
+            self._history.append(list(self._history[g]))
             labels[members[second]] = len(framings)
             framings.append(framings[g])
             origin.append(origin[g])
@@ -515,7 +527,8 @@ class ContextRegrouping:
         second = two_means(e)
         if min(second.sum(), (~second).sum()) < self.min_part:
             return None
-        return second if end_separation(e, second) >= self.end_separation else None
+        self._ratio = end_separation(e, second)
+        return second if self._ratio >= self.end_separation else None
 
     @staticmethod
     def _guarded(second, members, ends, own_paths) -> np.ndarray | None:
@@ -555,7 +568,8 @@ class ContextRegrouping:
         second = two_medoids(d)
         if min(second.sum(), (~second).sum()) < self.min_part:
             return None
-        if path_separation(d, second) < self.path_separation:
+        self._ratio = path_separation(d, second)
+        if self._ratio < self.path_separation:
             return None
         across = float(np.median(d[np.ix_(~second, second)]))
         if across < MIN_END_GAP * length:
@@ -604,3 +618,5 @@ class ContextRegrouping:
         self.framings_ = np.array([framings[pieces[i][0]] for i in order], dtype=int)
         self.n_groups_ = len(order)
         self.joined_ = [tuple(sorted(pieces[i])) for i in order if len(pieces[i]) > 1]
+        history = getattr(self, "_history", None) or [[] for _ in framings]
+        self.splits_of_ = [[r for g in sorted(pieces[i]) for r in history[g]] for i in order]
