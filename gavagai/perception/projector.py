@@ -31,13 +31,14 @@ __all__ = ["PrototypeProjector", "gesture_features", "k_medoids"]
 #: The ``"neighbour"`` width is at least this share of the median distance between
 #: two distinct fitted sequences. Only near-copies bring it down there: a studio
 #: lesson whose fake microphone replayed one file per word gave nearest distances
-#: of 0.1-1.4 DTW units against 78 between the words, and a new recording of a
-#: word 4 units from its own lay 16-25 widths from every prototype, where all its
-#: kernel features vanish and the selector no longer hears the word. On the
-#: development experiments (random 0-79, experiments 1, 2 and 2-beyond; 92 with
-#: speech, 73 with gestures) the width over that median was 0.455 at least for
-#: speech and 0.050 for gestures (distinct LASA shapes, each drawn alike), so the
-#: floor binds on none of them.
+#: of 0.1-1.4 DTW units against 78 between the words; with one more copy, a new
+#: recording of a word 5 units from its own lay 32 widths from every prototype,
+#: where all its kernel features vanish and the selector no longer hears the word.
+#: On the development experiments (random 0-79, experiments 1, 2 and 2-beyond; 92
+#: with speech, 73 with gestures) the width over that median was 0.455 at least
+#: for speech and 0.050 for gestures (distinct LASA shapes, each drawn alike), so
+#: the floor binds on none of them (nor on reporting seeds 1000-1099: 0.477 and
+#: 0.055; docs/results.md, eighteenth session).
 NEIGHBOUR_FLOOR = 0.04
 
 
