@@ -127,6 +127,7 @@ async def say_and_test(p, server, tmp_path, out: dict) -> None:
         await record(page)
         await page.fill("#label", task)
         out["tests"].append((task, obj, start, await go(page)))
+        out["said"].append(await page.inner_text("#test-status"))
         await shot(page, f"07_microphone_test_{task}")
         await browser.close()
 
@@ -134,7 +135,7 @@ async def say_and_test(p, server, tmp_path, out: dict) -> None:
 async def teach(tmp_path) -> dict:
     from playwright.async_api import async_playwright
 
-    out: dict = {"recordings": [], "tests": []}
+    out: dict = {"recordings": [], "tests": [], "said": []}
     server = Server(tmp_path / "lesson").start()
     async with async_playwright() as p:
         await teach_words(p, server, tmp_path, out)
@@ -166,5 +167,9 @@ def test_recorded_words_group_and_trigger_the_tasks(lesson):
 def test_recorded_word_reproduces_its_task(lesson, k):
     task, obj, start, result = lesson["tests"][k]
     assert result["framing"] == TRUE_FRAMING[task]
+    # the recorded word alone chooses the group, and the page says so
+    assert result["channels"]["speech"] == result["group"], result["channels"]
+    why = lesson["said"][k].split("chosen by ")[1].split(";")[0]
+    assert "speech" in why, lesson["said"][k]
     verdict = judge(task, obj, start, result)
     assert verdict["success"], verdict

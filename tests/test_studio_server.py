@@ -473,3 +473,19 @@ def test_a_word_cut_off_at_either_end_is_told_apart_from_a_whole_one():
     assert cut_off(whole[: len(pause) + len(word) // 2], sr) == ["end"]
     assert cut_off(word[len(word) // 4 : -len(word) // 4], sr) == ["start", "end"]
     assert cut_off(np.zeros(sr, np.float32), sr) == []  # silence: nothing cut
+
+
+def test_a_test_says_which_part_of_its_context_chose_the_group(tmp_path):
+    """Each channel of the test's context alone, the rest at the demonstrations' mean:
+    the word chooses the taught word's group, whatever the full context chose."""
+    studio, job = _learned_studio(tmp_path / "lesson", ["circle", "square"] * 3)
+    assert job["state"] == "done", job
+    groups = {g["members"][0]: g["group"] for g in job["result"]["groups"]["default"]}
+    for word, first in (("flower", "d000"), ("point", "d001")):
+        ctx = {"object": OBJECT, "start": START, "speech": {"kind": "word", "text": word}}
+        test = _wait(studio, studio.start_test(ctx))
+        assert test["state"] == "done", test
+        chosen = test["result"]["channels"]
+        assert set(chosen) == {"object", "start", "speech"}, chosen
+        assert chosen["speech"] == groups[first] == test["result"]["group"], test["result"]
+    studio.jobs.shutdown()

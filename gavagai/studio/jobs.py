@@ -172,6 +172,21 @@ def trigger_of(learner, contexts: np.ndarray, names: list[str], g: int) -> dict:
     return {"channels": channels, "scores": scores}
 
 
+def channel_choices(learner, contexts: np.ndarray, names: list[str], context) -> dict:
+    """The group each channel of ``context`` alone selects (object, start, speech,
+    gesture), every other column held at the demonstrations' mean, as
+    :func:`trigger_of` asks it of the demonstrations: which part of a test's context
+    chose its group, and which parts would have chosen another."""
+    context = np.asarray(context, float).reshape(-1)
+    out = {}
+    for ch in dict.fromkeys(_channel(n) for n in names):
+        cols = [i for i, n in enumerate(names) if _channel(n) == ch]
+        x = contexts.mean(0)
+        x[cols] = context[cols]
+        out[ch] = int(learner.select(x[None])[0])
+    return out
+
+
 def learn_lesson(job: Job, lesson) -> Model:
     """Both learners on the lesson's demonstrations; the groups as the page shows them.
 
@@ -234,6 +249,7 @@ def test_context(job: Job, model: Model, ep, env, video_dir: Path, learner: str)
     job.message, job.progress = "selecting a group", 0.05
     context = r.encoder.transform([ep])
     g = int(r.learner.select(context)[0])
+    alone = channel_choices(r.learner, r.demo_contexts, r.encoder.names_, context)
     job.message, job.progress = f"reproducing group {g}", 0.15
     run = reproduce(r.learner, g, ep.start, ep.object, env)
     job.message, job.progress = "rendering the video", 0.5
@@ -251,6 +267,7 @@ def test_context(job: Job, model: Model, ep, env, video_dir: Path, learner: str)
         "group": g,
         "framing": r.learner.group_framings_[g],
         "members": [d.id for d in members],
+        "channels": alone,
         "hand": np.round(run.hand, 4).tolist(),
         "object_path": np.round(run.object, 4).tolist(),
         "failure": run.failure,

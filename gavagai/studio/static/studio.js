@@ -546,7 +546,12 @@ async function followTest(job) {
     video.src = r.video;
     video.hidden = false;
     video.play().catch(() => {});
-    $("test-status").textContent = `${r.test}: group ${r.group} (framing ${r.framing}, demos ${r.members.join(", ")})` + (r.failure ? `; the body stopped: ${r.failure}` : "");
+    // Which parts of the context, each alone, choose this group, and which another.
+    const parts = Object.entries(r.channels || {});
+    const agree = parts.filter(([, g]) => g === r.group).map(([ch]) => ch);
+    const other = parts.filter(([, g]) => g !== r.group).map(([ch, g]) => `${ch} group ${g}`);
+    const why = `chosen by ${agree.join(" and ") || "no part alone"}` + (other.length ? `; alone, ${other.join(", ")}` : "");
+    $("test-status").textContent = `${r.test}: group ${r.group} (framing ${r.framing}, demos ${r.members.join(", ")}); ${why}` + (r.failure ? `; the body stopped: ${r.failure}` : "");
     status(`Tested ${r.test}: the ${r.learner} learner chose group ${r.group} (${r.framing} framing); green: the reproduced hand.`, "ok");
     $("test-status").dataset.group = r.group;
     await refresh();
