@@ -4,9 +4,11 @@ The rules every command follows (``docs/report.md``, "Output folders"):
 
 - Files are written atomically (a temporary file beside the target, then
   ``os.replace``) with the permissions the user's umask gives, never 0600.
-- A folder is *ours* only if it holds :data:`MARKER`, which lists what we wrote
-  there. ``--force`` replaces only such a folder, and only when it holds nothing
-  but what the marker lists: a user's file in it is never deleted.
+- A folder is *ours* only if it holds :data:`MARKER`, which lists every file and
+  folder we wrote there, at any depth. ``--force`` replaces only such a folder,
+  and only when it holds nothing but what its markers list (a subfolder may be
+  vouched for by a marker of its own): a user's file in it, however deep, is
+  never deleted.
 - An output folder is built in a hidden *work folder* beside it and swapped in
   when complete. A work folder records the process that made it; one whose
   process is gone (a killed run) is removed by the next run that writes beside it.
@@ -130,12 +132,58 @@ def _check_ours(target: Path, out: Path, field: str) -> None:
             f"was not written by gavagai (no {MARKER}); --force replaces only gavagai's own "
             "output folders: remove it yourself or choose another folder",
         )
-    allowed = set(marker.get("entries", [])) | {MARKER}
-    foreign = sorted(p.name for p in target.iterdir() if p.name not in allowed)
-    if foreign:
+    if "files" not in marker:
         raise InputError(
-            out, field, f"holds {foreign[0]!r}, which gavagai did not write; move it out first"
+            out,
+            field,
+            "was written by an older gavagai that did not list the files in its subfolders; "
+            "remove it yourself or choose another folder",
         )
+    foreign = _foreign(target)
+    if foreign is not None:
+        raise InputError(
+            out, field, f"holds {foreign!r}, which gavagai did not write; move it out first"
+        )
+
+
+def listing(folder: Path) -> list[str]:
+    """Every file and folder under ``folder`` but its marker: relative POSIX paths,
+    folders ending in "/", links never followed (``rmtree`` removes the link only)."""
+    folder = Path(folder)
+    out = []
+    for root, dirs, files in os.walk(folder, followlinks=False):
+        rel = Path(root).relative_to(folder)
+        for d in dirs:
+            link = os.path.islink(os.path.join(root, d))
+            out.append((rel / d).as_posix() + ("" if link else "/"))
+        out += [(rel / f).as_posix() for f in files if (rel / f).as_posix() != MARKER]
+    return sorted(out)
+
+
+def _foreign(target: Path) -> str | None:
+    """The first path under ``target`` that no marker in it lists, or None.
+
+    A subfolder's own marker vouches for what is under it (a sweep's runs are
+    marked as they finish, the sweep's marker after them), and the summary files a
+    marker ``owns`` are ours before they first exist.
+    """
+    allowed: set[str] = set()
+    for root, _, files in os.walk(target, followlinks=False):
+        if MARKER not in files:
+            continue
+        marker = read_marker(Path(root)) or {}
+        rel = Path(root).relative_to(target)
+        prefix = "" if rel == Path(".") else rel.as_posix() + "/"
+        allowed |= {prefix + MARKER} | {prefix + f for f in marker.get("files", [])}
+        allowed |= {prefix + f for f in marker.get("owns", [])}
+    parents: set[str] = set()
+    for q in allowed:  # every folder above an allowed path
+        parts = q.rstrip("/").split("/")[:-1]
+        parents |= {"/".join(parts[: i + 1]) + "/" for i in range(len(parts))}
+    for path in listing(target):
+        if path not in allowed and path not in parents:
+            return path.rstrip("/")
+    return None
 
 
 def read_marker(folder: Path) -> dict | None:
@@ -147,10 +195,19 @@ def read_marker(folder: Path) -> dict | None:
     return data if isinstance(data, dict) and data.get("tool") == "gavagai" else None
 
 
-def write_marker(folder: Path, command: str, **extra: str) -> None:
-    """Mark ``folder`` as gavagai's, listing what is in it now (and ``extra`` facts)."""
+def write_marker(folder: Path, command: str, owns: tuple[str, ...] = (), **extra: str) -> None:
+    """Mark ``folder`` as gavagai's, listing what is in it now, at any depth (and
+    ``extra`` facts); ``owns``: top-level files the command writes later, ours
+    before they first exist."""
     entries = sorted(p.name for p in Path(folder).iterdir() if p.name != MARKER)
-    data = {"tool": "gavagai", "command": command, "entries": entries, **extra}
+    data = {
+        "tool": "gavagai",
+        "command": command,
+        "entries": entries,
+        "files": listing(folder),
+        **({"owns": list(owns)} if owns else {}),
+        **extra,
+    }
     text = json.dumps(data, indent=1)
     write_text_atomic(Path(folder) / MARKER, text + "\n")
 

@@ -56,7 +56,7 @@ class SweepFolder:
     def _mark(self) -> None:
         from gavagai.io import write_marker
 
-        write_marker(self.out, "sweep")
+        write_marker(self.out, "sweep", owns=("sweep.jsonl", "sweep.md", "stats.json"))
 
     def _check_same_specs(self, jobs: list[Job]) -> None:
         for job in jobs:

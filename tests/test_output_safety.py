@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -19,6 +20,7 @@ import pytest
 
 from gavagai import io
 from gavagai.cli import main
+from gavagai.errors import InputError
 from tests.test_cli_run import GOOD
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,6 +87,52 @@ def test_force_refuses_a_gavagai_folder_holding_a_users_file(spec, tmp_path, cap
     assert _run(spec, "--out", out, "--force") == 2
     _refused(capsys, "notes.txt")
     assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_force_refuses_a_users_file_however_deep(tmp_path):
+    """A run's ``figures/`` or ``dataset/audio/`` hold the user's files as surely as
+    the top level: the marker lists every path, and one it does not list is named."""
+    out = tmp_path / "out"
+    with io.work_folder(out, "run") as work:
+        (work / "dataset" / "audio").mkdir(parents=True)
+        (work / "dataset" / "audio" / "d000.wav").write_bytes(b"x")
+        (work / "report.json").write_text("{}")
+    assert io.read_marker(out)["files"] == [
+        "dataset/",
+        "dataset/audio/",
+        "dataset/audio/d000.wav",
+        "report.json",
+    ]
+    io.check_output_folder(out, force=True)  # all ours
+    for mine in ("dataset/audio/my_recording.wav", "dataset/notes/"):
+        path = out / mine
+        path.mkdir() if mine.endswith("/") else path.write_text("mine")
+        with pytest.raises(InputError, match=re.escape(mine.rstrip("/"))):
+            io.check_output_folder(out, force=True)
+        path.rmdir() if mine.endswith("/") else path.unlink()
+    # A marker of an older gavagai (top-level entries only) vouches for nothing deeper.
+    marker = io.read_marker(out)
+    del marker["files"]
+    (out / io.MARKER).write_text(json.dumps(marker))
+    with pytest.raises(InputError, match="older gavagai"):
+        io.check_output_folder(out, force=True)
+
+
+def test_a_subfolder_with_its_own_marker_and_owned_summaries_are_ours(tmp_path):
+    """A sweep: each run's folder is marked as it finishes, the sweep's marker after
+    it (a kill between the two leaves a run the top marker does not list yet), and
+    the summary files the sweep's marker owns are ours before they exist."""
+    out = tmp_path / "sweep"
+    out.mkdir()
+    io.write_marker(out, "sweep", owns=("sweep.jsonl",))
+    run = out / "exp" / "base" / "seed_0"
+    with io.work_folder(run, "sweep-run") as work:
+        (work / "report.json").write_text("{}")
+    (out / "sweep.jsonl").write_text("{}\n")
+    io.check_output_folder(out, force=True)
+    (out / "exp" / "base" / "seed_0" / "notes.txt").write_text("mine")
+    with pytest.raises(InputError, match=re.escape("exp/base/seed_0/notes.txt")):
+        io.check_output_folder(out, force=True)
 
 
 def test_out_naming_a_file_is_refused(spec, tmp_path, capsys):
