@@ -42,6 +42,9 @@ framing = "robot"
         ("x = [-1.0, 1.0], y = [1.0, 2.0]", "x = [1.0, -1.0], y = [1.0, 2.0]", "defaults.object"),
         ('kind = "circle"', 'kind = "spiral"', "tasks[0].response.kind"),
         ('speech = "flower"', 'speech = ""', "tasks[0].speech"),
+        ('speech = "flower"', f'speech = "{"flower " * 7}"', "tasks[0].speech"),
+        ('speech = "point"', 'speech = { text = "%s" }' % ("p" * 41), "tasks[1].speech.text"),
+        ('name = "box"', f'name = "{"b" * 41}"', "tasks[1].name"),
     ],
 )
 def test_malformed_spec_exit_2(tmp_path, capsys, old, new, field):
@@ -53,6 +56,21 @@ def test_malformed_spec_exit_2(tmp_path, capsys, old, new, field):
     assert str(spec) in err and field in err, err
     assert "Traceback" not in err
     assert not out.exists()
+
+
+def test_two_demonstrations_per_task_and_the_longest_task_name_run(tmp_path, capsys):
+    """The spec language's minimum (2 per task: no group of three for reassignment to
+    look at) and a 40-character task name (the figures' row labels widen them)."""
+    long = "reach home from the lower left corner ok"
+    assert len(long) == 40
+    text = GOOD.replace("demos_per_task = 3", "demos_per_task = 2").replace('"box"', f'"{long}"')
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(spec), "--out", str(out), "--no-video", "--quiet"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["learners"]["default"]["grouping"]["n_tasks"] == 2
+    assert (out / "figures" / "reproductions_default.png").is_file()
 
 
 def test_existing_output_is_not_overwritten(tmp_path, capsys):

@@ -230,8 +230,10 @@ def test_reproductions_title_colours_mark_success(tmp_path, demo_data):
         F.reproductions(tmp_path / "r2.png", _runs(d, (True,) * 5), task_order=tasks, dpi=100)
     )
     assert not _has_colour(good, F._FAILURE, tol=0.05)
-    # 3 task rows x 2 columns (task c has one run: the second panel is left empty)
-    assert good.shape[1] == pytest.approx((F._PANEL_IN * 2 + 1.6) * 100, abs=2)
+    # 3 task rows x 2 columns (task c has one run: the second panel is left empty),
+    # at least as wide as the title and the legend
+    width = max(F._PANEL_IN * 2 + 1.6, F._TEXT_WIDTH_IN)
+    assert good.shape[1] == pytest.approx(width * 100, abs=2)
     assert good.shape[0] > good.shape[1]
 
 

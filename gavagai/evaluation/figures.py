@@ -164,6 +164,10 @@ def _new_figure(width_in: float, height_in: float) -> Figure:
     return fig
 
 
+#: The smallest panel of a fixed-margin grid (inches).
+_MIN_CELL_IN = 1.0
+
+
 def _grid_figure(
     width_in: float, height_in: float, n_rows: int, n_cols: int, margins: tuple, gaps: tuple
 ) -> Figure:
@@ -174,9 +178,13 @@ def _grid_figure(
     took a third of the time of the large grids; their panels are alike, so fixed
     margins sized for their labels give the same picture for nothing.
     """
+    left, right, top, bottom = margins
+    # Long labels widen the margins; the figure grows rather than its panels vanish
+    # (matplotlib refuses a left edge right of the right one).
+    width_in = max(width_in, left + right + gaps[0] * (n_cols - 1) + _MIN_CELL_IN * n_cols)
+    height_in = max(height_in, top + bottom + gaps[1] * (n_rows - 1) + _MIN_CELL_IN * n_rows)
     fig = Figure(figsize=(width_in, height_in))
     FigureCanvasAgg(fig)
-    left, right, top, bottom = margins
     cell_w = (width_in - left - right - gaps[0] * (n_cols - 1)) / n_cols
     cell_h = (height_in - top - bottom - gaps[1] * (n_rows - 1)) / n_rows
     fig.subplots_adjust(
@@ -954,10 +962,23 @@ def reproductions(
     time_cmap = mpl.colormaps["viridis"]
 
     with _style():
-        width, height = panel_w * n_cols + 1.6, panel_h * n_rows + 1.3
-        left = 0.55 + 0.075 * max(len(f"task {t}") for t in task_order)  # bold row labels
+        # Bold row labels, rotated: a long name wraps onto more lines, each a line's
+        # height more on the left.
+        lines = max(len(_row_label(t).split("\n")) for t in task_order)
+        chars = min(max(len(f"task {t}") for t in task_order), _ROW_LABEL_CHARS)
+        left = 0.55 + 0.075 * chars + 0.17 * (lines - 1)
+        # At least as wide as the title and the legend under the panels (one test a
+        # task left them cut at both edges); the panels keep their size, centred.
+        natural = panel_w * n_cols + 1.6
+        width, height = max(natural, _TEXT_WIDTH_IN), panel_h * n_rows + 1.3
+        pad = (width - natural) / 2
         fig = _grid_figure(
-            width, height, n_rows, n_cols, margins=(left, 1.0, 0.75, 0.85), gaps=(0.35, 0.55)
+            width,
+            height,
+            n_rows,
+            n_cols,
+            margins=(left + pad, 1.0 + pad, 0.75, 0.85),
+            gaps=(0.35, 0.55),
         )
         axes = np.array(
             [
@@ -1013,6 +1034,20 @@ def _runs_window(parsed: list[dict]) -> tuple[tuple, tuple]:
     return _box_limits(np.concatenate(pts))
 
 
+#: The width the reproductions' title and legend need (inches).
+_TEXT_WIDTH_IN = 6.6
+
+#: Characters per line of a reproduction row's label before it wraps.
+_ROW_LABEL_CHARS = 24
+
+
+def _row_label(task: str) -> str:
+    """``task <name>``, wrapped at :data:`_ROW_LABEL_CHARS` (long names break)."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(f"task {task}", _ROW_LABEL_CHARS, break_long_words=True))
+
+
 def _reproduction_row(axes, task: str, tests: list[dict], window, bottom: bool, cmap, norm) -> None:
     """One task's row: its tests' panels, then empty panels up to the widest row."""
     n_ok = sum(r["success"] for r in tests)
@@ -1022,7 +1057,7 @@ def _reproduction_row(axes, task: str, tests: list[dict], window, bottom: bool, 
         ax.set_aspect("equal", adjustable="box")
         if col == 0:
             summary = f"{n_ok}/{len(tests)} ✓" if tests else "no test"
-            ax.set_ylabel(f"task {task}\n({summary})", fontsize=9.5, fontweight="bold")
+            ax.set_ylabel(f"{_row_label(task)}\n({summary})", fontsize=9.5, fontweight="bold")
         _bottom_row_scale(ax, bottom)
         if col >= len(tests):
             _empty_panel(ax, col)

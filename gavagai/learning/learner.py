@@ -304,6 +304,8 @@ class Learner:
             raise ValueError(
                 "adopt and reassign need a grouping with pair_weights_ (DefaultGrouping)"
             )
+        if not len(rows):  # e.g. no group of three to reassign from (two per task)
+            return np.full(0, -1)
         chosen = self._new_selector().fit(contexts, labels).predict(contexts[rows])
         members = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
         moved = _moved(demos)

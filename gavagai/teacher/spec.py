@@ -286,6 +286,12 @@ _TOP_KEYS = {
     "tasks",
 }
 _DEFAULT_KEYS = {"object", "start", "speech", "gesture"}
+
+#: The longest task name and spoken word, as the studio allows: reports, figures and
+#: video titles show a task's name in full, and a word is an utterance of a second
+#: or two, not a speech (a 12 000-character "word" kept eSpeak NG busy for minutes).
+MAX_TASK_NAME = 40
+MAX_WORD = 40
 _TASK_KEYS = {"name", "speech", "gesture", "object", "start", "response", "framing"}
 
 
@@ -422,12 +428,13 @@ class _Parser:
                 raise self.fail(
                     where, 'empty word; write "none" for a silent teacher, or the word to say'
                 )
-            return Speech(value)
+            return Speech(self.word_length(value, where))
         if isinstance(value, dict):
             self.keys(value, where, {"text", "voice"}, required=("text",))
             text = self.string(value["text"], f"{where}.text")
             if not text.strip():
                 raise self.fail(f"{where}.text", "empty word")
+            self.word_length(text, f"{where}.text")
             voice = self.name(value.get("voice", "en"), f"{where}.voice")
             from gavagai.teacher.speech import voice_problem
 
@@ -438,6 +445,13 @@ class _Parser:
         raise self.fail(
             where, f'expected a word, {{ text = ..., voice = ... }} or "none", got {_show(value)}'
         )
+
+    def word_length(self, text: str, where: str) -> str:
+        if len(text) > MAX_WORD:
+            raise self.fail(
+                where, f"at most {MAX_WORD} characters (a word or two), got {len(text)}"
+            )
+        return text
 
     def gesture(self, value: Any, where: str) -> str | None:
         if value == "none":
@@ -531,6 +545,8 @@ def _tasks(p: _Parser, raw_tasks, defaults: Defaults) -> tuple[list[Task], list[
         t = p.table(raw, w)
         p.keys(t, w, _TASK_KEYS, required=("name", "response", "framing"))
         tname = p.name(t["name"], f"{w}.name")
+        if len(tname) > MAX_TASK_NAME:
+            raise p.fail(f"{w}.name", f"at most {MAX_TASK_NAME} characters, got {len(tname)}")
         if any(other.name == tname for other in tasks):
             raise p.fail(f"{w}.name", f"duplicate task name {tname!r}")
         tasks.append(_task(p, t, w, tname, defaults))
