@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+import urllib.request
 
 import numpy as np
 import pytest
@@ -489,3 +490,26 @@ def test_a_test_says_which_part_of_its_context_chose_the_group(tmp_path):
         assert set(chosen) == {"object", "start", "speech"}, chosen
         assert chosen["speech"] == groups[first] == test["result"]["group"], test["result"]
     studio.jobs.shutdown()
+
+
+def test_a_second_server_on_a_served_lesson_is_refused(tmp_path):
+    """Two servers on one folder would number their records alike and remove each
+    other's files in flight as orphans: the second is refused in one line, exit 2,
+    and the first goes on serving the lesson whole."""
+    folder = tmp_path / "lesson"
+    first = Server(folder).start()
+    try:
+        cmd = [sys.executable, "-m", "gavagai.cli", "studio", "--data", str(folder)]
+        second = subprocess.run(
+            [*cmd, "--port", "0"], cwd=ROOT, capture_output=True, text=True, timeout=60
+        )
+        assert second.returncode == 2, second
+        assert second.stderr.count("\n") == 1 and "Traceback" not in second.stderr
+        assert "is open in another gavagai studio" in second.stderr, second.stderr
+        urllib.request.urlopen(first.url + "/api/config", timeout=10).close()  # still serving
+    finally:
+        first.stop()
+    # Once the first has stopped, the folder opens again.
+    from gavagai.studio.lesson import Lesson
+
+    assert Lesson(folder).records == []

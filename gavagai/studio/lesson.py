@@ -10,12 +10,18 @@ context), and reopening it shows the lesson as it was.
 
 One :class:`Lesson` per folder and process; its lock serialises every change, so
 two browser tabs on one lesson see the same records in the same order. Ids are
-made by the server (``d000``, ``t000``, ...), never taken from a request.
+made by the server (``d000``, ``t000``, ...), never taken from a request. One
+process per folder: a second server on a folder another one serves is refused
+(an exclusive ``flock`` on :data:`LOCK_FILE`, released when the process ends),
+since it would remove the first one's files in flight as orphans and both would
+number their records alike.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
+import os
 import re
 import threading
 from pathlib import Path
@@ -36,6 +42,26 @@ from gavagai.teacher.demos import Episode
 from gavagai.teacher.speech import SAMPLE_RATE
 
 _ID = re.compile(r"([dt])(\d{3,6})")
+
+#: The file in a lesson folder whose lock says a server has it open.
+LOCK_FILE = ".lesson.lock"
+_HELD: dict[Path, int] = {}  # folder -> this process's locked descriptor
+
+
+def _hold(folder: Path) -> None:
+    """Lock ``folder`` for this process, or refuse: another process has it open."""
+    key = folder.resolve()
+    if key in _HELD:
+        return
+    fd = os.open(key / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise InputError(
+            folder, "--data", "is open in another gavagai studio: stop that one first"
+        ) from None
+    _HELD[key] = fd
 
 
 class Lesson:
@@ -58,6 +84,12 @@ class Lesson:
             raise InputError(self.folder, None, "not a folder: --data names a lesson folder")
         self.folder.mkdir(parents=True, exist_ok=True)
         mpath = self.folder / "manifest.json"
+        if not mpath.exists() and any(
+            p.name not in ("studio", LOCK_FILE) for p in self.folder.iterdir()
+        ):  # a user's folder is left as it was (no lock file either)
+            raise InputError(
+                self.folder, None, "holds files but no manifest.json: not a lesson folder"
+            )
         if mpath.exists():
             try:
                 manifest = json.loads(mpath.read_text("utf-8"))
@@ -68,10 +100,7 @@ class Lesson:
             self.records = list(manifest.get("records") or [])
             if self.records:
                 load_dataset(self.folder)  # refuse a damaged lesson before serving it
-        elif any(p.name != "studio" for p in self.folder.iterdir()):
-            raise InputError(
-                self.folder, None, "holds files but no manifest.json: not a lesson folder"
-            )
+        _hold(self.folder)  # before anything is removed or written: one server a folder
         self._remove_orphans()
 
     def _remove_orphans(self) -> None:
