@@ -26,9 +26,16 @@ def job_hash(job: Job) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def grid_hash(jobs: list[Job]) -> str:
+    """The sweep's identity: every job's folder and identity, in grid order."""
+    text = json.dumps([[j.key, job_hash(j)] for j in jobs])
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 @dataclass
 class SweepFolder:
     out: Path
+    grid: str = ""
     failures: list[dict] = field(default_factory=list)
 
     @classmethod
@@ -42,21 +49,29 @@ class SweepFolder:
             for p in out.rglob(".gavagai-work.*"):
                 remove_stale_work(p.parent)  # runs a killed sweep was in the middle of
             check_output_folder(out, force=True, uses=uses)  # ours, nothing foreign
-            folder = cls(out)
+            folder = cls(out, grid_hash(jobs))
             folder._check_same_specs(jobs)
+            if marker.get("grid") not in (None, folder.grid):
+                raise InputError(
+                    out,
+                    "--out",
+                    "holds a sweep of other specs, settings or seeds; resuming needs the "
+                    "same command, --force starts the sweep over (or choose another folder)",
+                )
             return folder
         check_output_folder(out, force=force, uses=uses)
         if out.exists():
             _remove_ours(out)
         out.mkdir(parents=True)
-        folder = cls(out)
+        folder = cls(out, grid_hash(jobs))
         folder._mark()
         return folder
 
     def _mark(self) -> None:
         from gavagai.io import write_marker
 
-        write_marker(self.out, "sweep", owns=("sweep.jsonl", "sweep.md", "stats.json"))
+        owns = ("sweep.jsonl", "sweep.md", "stats.json")
+        write_marker(self.out, "sweep", owns=owns, grid=self.grid)
 
     def _check_same_specs(self, jobs: list[Job]) -> None:
         for job in jobs:

@@ -131,6 +131,18 @@ def test_serial_sweep_writes_every_run_and_the_summary(serial):
 
 
 @pytest.mark.slow
+def test_another_grid_into_a_sweep_folder_is_refused(spec, serial, capsys):
+    """Resuming is the same command again: other seeds or settings into a finished
+    sweep would replace its summary with theirs and mix their runs in."""
+    before = {p: p.read_bytes() for p in serial.rglob("*") if p.is_file()}
+    for seeds, reg in (("0-3", "0.05"), ("0-2", "0.1")):
+        argv = ["sweep", str(spec), "--seeds", seeds, "--set", f"learner.reg={reg}"]
+        assert main([*argv, "--out", str(serial), "--quiet"]) == 2
+        _refused(capsys, "resuming needs the same command")
+    assert {p: p.read_bytes() for p in serial.rglob("*") if p.is_file()} == before
+
+
+@pytest.mark.slow
 def test_ray_with_two_workers_gives_identical_reports(spec, serial, tmp_path):
     out = tmp_path / "sw"
     proc = _sweep(spec, out, "--workers", "2")
