@@ -59,6 +59,8 @@ def test_replay_writes_report_and_video(good, tmp_path, capsys):
         ([[0, 0, -1.4], [1, 30.0, 30.0]], "t,x,y", "sample 2 (x, y)"),
         ([[0, 0, -1.4], [1, 0, -1.3]], "t,x", "header"),
         ([[0, 0, -1.4], [1, "abc", -1.3]], "t,x,y", "line 3 (x)"),
+        ([[0, 0, -1.4], [1e300, 0, -1.3]], "t,x,y", "t: the path lasts 1e+300 s"),
+        ([[0, 0, -1.4], [300.5, 0, -1.3]], "t,x,y", "at most 300 s"),
     ],
 )
 def test_bad_path_exit_2_names_file_and_field(tmp_path, capsys, rows, header, field):

@@ -45,6 +45,7 @@ framing = "robot"
         ('speech = "flower"', f'speech = "{"flower " * 7}"', "tasks[0].speech"),
         ('speech = "point"', 'speech = { text = "%s" }' % ("p" * 41), "tasks[1].speech.text"),
         ('name = "box"', f'name = "{"b" * 41}"', "tasks[1].name"),
+        ("radius = 0.5", "radius = 1e308", "tasks[0].response.radius"),
     ],
 )
 def test_malformed_spec_exit_2(tmp_path, capsys, old, new, field):

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from gavagai.errors import InputError
+from gavagai.teacher.resources import MAX_DEMO_SECONDS
 
 FORMAT_HELP = """\
 PATH is a hand path: CSV with a header naming columns t,x,y (seconds; paper
@@ -101,6 +102,13 @@ def validate_path(t: np.ndarray, xy: np.ndarray, source: str | Path | None = Non
     if bad.any():
         i, k = np.argwhere(bad)[0]
         raise InputError(source, f"sample {i + 1} ({'txy'[k]})", "value is NaN or infinite")
+    if t[-1] - t[0] > MAX_DEMO_SECONDS:  # a replay simulates every 2 ms of it
+        raise InputError(
+            source,
+            "t",
+            f"the path lasts {t[-1] - t[0]:.3g} s; at most {MAX_DEMO_SECONDS:g} s, "
+            "as a spec's demonstrations",
+        )
     dt = np.diff(t)
     if (dt <= 0).any():
         i = int(np.argmax(dt <= 0)) + 1

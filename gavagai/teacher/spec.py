@@ -291,6 +291,11 @@ _DEFAULT_KEYS = {"object", "start", "speech", "gesture"}
 #: video titles show a task's name in full, and a word is an utterance of a second
 #: or two, not a speech (a 12 000-character "word" kept eSpeak NG busy for minutes).
 MAX_TASK_NAME = 40
+
+#: The largest positive number a response takes (lengths, laps): far past any
+#: workspace (the arm reaches about 3 units), whose reach check then says where the
+#: figure lands; a radius of 1e308 overflowed the figure's sampling before that.
+MAX_LENGTH = 1e6
 MAX_WORD = 40
 _TASK_KEYS = {"name", "speech", "gesture", "object", "start", "response", "framing"}
 
@@ -368,7 +373,7 @@ class _Parser:
         return value
 
     def positive(self, value: Any, where: str) -> float:
-        return self.number(value, where, lo=0.0, lo_open=True)
+        return self.number(value, where, lo=0.0, lo_open=True, hi=MAX_LENGTH)
 
     # -- composites
     def box(self, value: Any, where: str) -> Box | Ring:
