@@ -111,6 +111,15 @@ def _bad_demos() -> list[tuple[dict | bytes, int, str]]:
         ({**good, "gesture": {"kind": "lasa", "shape": "../etc"}}, 422, "unknown LASA shape"),
         ({**good, "label": 7}, 422, "label"),
         ({**good, "contact": "yes"}, 422, "contact"),
+        # numpy reads true as 1, and an integer of 401 digits overflowed to a 500
+        ({**good, "object": [True, 1.5]}, 422, "object: expected [x, y]"),
+        (
+            json.dumps(good).replace('"object": [0.2', '"object": [' + "1" * 401).encode(),
+            422,
+            "object: expected [x, y]",
+        ),
+        ({**good, "path": {"t": [False, *p["t"][1:]], "xy": p["xy"]}}, 422, "must hold numbers"),
+        (b"[" * 100_000 + b"]" * 100_000, 400, "nested too deeply"),
     ]
 
 

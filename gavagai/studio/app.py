@@ -62,6 +62,10 @@ async def _json(request: Request):
         return json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(None, None, f"not JSON ({exc})") from None
+    except RecursionError:
+        raise InputError(None, None, "JSON nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise InputError(None, None, f"not JSON this server reads ({exc})") from None
 
 
 class Studio:

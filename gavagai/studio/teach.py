@@ -47,10 +47,26 @@ LIMITS = {
 CONTROL_RATE_HZ = 20.0
 
 
+def _has_bool(value) -> bool:
+    return isinstance(value, bool) or (isinstance(value, list) and any(map(_has_bool, value)))
+
+
+def numbers(value) -> np.ndarray:
+    """JSON numbers (in lists) as a float array; raises ValueError for anything else:
+    ``true`` is no coordinate (numpy reads it as 1), and an integer past a float's
+    range (``1e400`` written out) is no distance on a table."""
+    if _has_bool(value):
+        raise ValueError("true or false is not a number")
+    try:
+        return np.asarray(value, float)
+    except (TypeError, OverflowError) as exc:
+        raise ValueError(str(exc)) from None
+
+
 def _xy(value, field: str) -> np.ndarray:
     try:
-        a = np.asarray(value, float)
-    except (TypeError, ValueError):
+        a = numbers(value)
+    except ValueError:
         a = None
     if a is None or a.shape != (2,) or not np.isfinite(a).all():
         raise InputError(None, field, f"expected [x, y] numbers, got {value!r:.60}")
@@ -226,8 +242,8 @@ def _gesture(value, rng) -> tuple[np.ndarray | None, dict]:
     if not isinstance(pts, list) or not 10 <= len(pts) <= n:
         raise InputError(None, "gesture.points", f"draw a gesture: 10-{n} points")
     try:
-        p = np.asarray(pts, float)
-    except (TypeError, ValueError):
+        p = numbers(pts)
+    except ValueError:
         p = np.zeros(0)
     if p.shape != (len(pts), 2) or not np.isfinite(p).all() or np.abs(p).max() > 10:
         raise InputError(None, "gesture.points", "expected [x, y] pad coordinates in [-1, 1]")
@@ -294,8 +310,8 @@ def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarra
     if not isinstance(t, list) or not isinstance(xy, list) or not 2 <= len(t) <= n:
         raise InputError(None, "path", f"draw a movement: 2-{n} samples of t and xy")
     try:
-        t, xy = np.asarray(t, float), np.asarray(xy, float)
-    except (TypeError, ValueError):
+        t, xy = numbers(t), numbers(xy)
+    except ValueError:
         raise InputError(None, "path", "t and xy must hold numbers") from None
     if t.shape != (len(xy),) or xy.shape != (len(t), 2):
         raise InputError(None, "path", "one [x, y] per time")
