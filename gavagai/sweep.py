@@ -162,10 +162,29 @@ def check_learner_params(name: str, params: dict, framings=("robot",)) -> None:
             raise InputError(
                 None, "--set", f"learner.{name}.{p}: not a parameter of it ({sorted(known)})"
             )
+    for p, value in params.items():
+        want = _kind(known[p])
+        if want is not None and _kind(value) != want:
+            raise InputError(
+                None,
+                "--set",
+                f"learner.{name}.{p}: expected {want} (its default is {known[p]!r}), got {value!r}",
+            )
     try:
         make_learner(name, framings, 0, **params)
     except (TypeError, ValueError) as exc:
         raise InputError(None, "--set", f"learner.{name}: {exc}") from None
+
+
+def _kind(value) -> str | None:
+    """What a parameter's default says its values are (None: nothing to check)."""
+    if isinstance(value, bool):
+        return "true or false"
+    if isinstance(value, int | float):
+        return "a number"
+    if isinstance(value, str):
+        return "a word"
+    return None
 
 
 # --------------------------------------------------------------------------- one job

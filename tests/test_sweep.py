@@ -45,6 +45,8 @@ def _refused(capsys, needle):
         (["--set", "learner.paper.reg=0.1"], "learner.paper.reg: not a parameter"),
         (["--set", "learner.reg=-1"], "reg must be >= 0"),
         (["--set", "learner.max_gap=0"], "max_gap must be > 0"),
+        (["--set", "learner.max_gap=true"], "learner.default.max_gap: expected a number"),
+        (["--set", "learner.max_gap=abc"], "learner.default.max_gap: expected a number"),
         (["--set", "learner.cohesion=2.0"], "cohesion: must be None or a ratio"),
         (["--set", "learner.cohesion_min_part=1"], "cohesion_min_part: must be"),
         (["--set", "learner.track_separation=-4"], "track_separation: must be"),
