@@ -149,3 +149,24 @@ def test_pickled_arrays_are_refused(ds):
     p = ds / _demo(ds)["path"]
     np.savez(p, t=np.array([object()], dtype=object), xy=np.zeros((1, 2)))
     _refused(ds, p)
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (lambda m: m["records"][0].update(object=[100.0, 100.0]), "records[0].object"),
+        (lambda m: m["records"][0].update(start=[100.0, 100.0]), "records[0].start"),
+        (lambda m: m["records"][-1].update(start=[100.0, 100.0]), "records[-1].start"),
+        (lambda m: m["records"][-1].update(object=[1e308, 0.0]), "records[-1].object"),
+        (lambda m: m["records"][0].update(object=[True, 1.5]), "records[0].object"),
+        (lambda m: m["records"][0].update(object_contact="no"), "records[0].object_contact"),
+        (lambda m: m.update(sample_rate="fast"), "sample_rate"),
+    ],
+)
+def test_impossible_or_mistyped_fields_are_refused_before_any_work(ds, edit, field):
+    """Places off the arm's workspace (a test's start used to fail after the demos
+    were replayed, naming neither file nor field; 1e308 reached scikit-learn), and
+    fields of the wrong type (read as true, as 1, or ignored)."""
+    _edit(ds, edit)
+    n = len(json.loads((ds / "manifest.json").read_text())["records"])
+    _refused(ds, ds / "manifest.json", field.replace("[-1]", f"[{n - 1}]"))

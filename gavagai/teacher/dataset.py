@@ -136,10 +136,19 @@ def save_dataset(episodes: list[Episode], folder: str | Path) -> Path:
     return folder
 
 
-def _xy(value, src, field) -> np.ndarray:
-    a = np.asarray(value, float) if isinstance(value, list) else None
+def _xy(value, src, field, reachable=None) -> np.ndarray:
+    """A point ``[x, y]`` of numbers (not true/false), inside the workspace if asked."""
+    numeric = isinstance(value, list) and not any(isinstance(v, bool) for v in value)
+    try:
+        a = np.asarray(value, float) if numeric else None
+    except (TypeError, ValueError, OverflowError):
+        a = None
     if a is None or a.shape != (2,) or not np.isfinite(a).all():
-        raise InputError(src, field, f"expected [x, y] numbers, got {value!r}")
+        raise InputError(src, field, f"expected [x, y] numbers, got {value!r:.60}")
+    if reachable is not None and not reachable(a[None])[0]:
+        raise InputError(
+            src, field, f"({a[0]:g}, {a[1]:g}) is out of the arm's reach (paper units)"
+        )
     return a
 
 
@@ -168,6 +177,11 @@ def _read_manifest(folder: Path) -> tuple[Path, list]:
     records = manifest.get("records")
     if not isinstance(records, list) or not records:
         raise InputError(mpath, "records", "expected a non-empty list")
+    rate = manifest.get("sample_rate")
+    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, int) or rate <= 0):
+        raise InputError(
+            mpath, "sample_rate", f"expected a whole number of Hz or null, got {rate!r}"
+        )
     return mpath, records
 
 
@@ -301,12 +315,18 @@ def _record(folder: Path, mpath: Path, rec, i: int, reachable) -> Episode:
         )
     if rec["role"] not in ("demo", "test"):
         raise InputError(mpath, f"{where}.role", f"expected 'demo' or 'test', got {rec['role']!r}")
+    if not isinstance(rec.get("object_contact", False), bool):
+        raise InputError(
+            mpath,
+            f"{where}.object_contact",
+            f"expected true or false, got {rec['object_contact']!r}",
+        )
     ep = Episode(
         id=rec["id"],
         role=rec["role"],
         task=str(rec.get("task", "")),
-        object=_xy(rec["object"], mpath, f"{where}.object"),
-        start=_xy(rec["start"], mpath, f"{where}.start"),
+        object=_xy(rec["object"], mpath, f"{where}.object", reachable),
+        start=_xy(rec["start"], mpath, f"{where}.start", reachable),
         audio=_read_audio(_member(folder, rec["audio"], mpath, f"{where}.audio", ".wav")),
         sample_rate=SAMPLE_RATE,
         object_contact=bool(rec.get("object_contact", False)),
