@@ -336,3 +336,16 @@ def test_a_signal_inside_a_ctypes_callback_is_delivered_after_it(capfd):
         sys.unraisablehook = hook
     assert len(calls) > 1  # the sort went on: the first raise was dropped by ctypes
     assert "Exception ignored" not in capfd.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["run", "x.toml", "--seed", "abc"], ["generate", "--seed", "1.5"], ["sweep"], []],
+)
+def test_a_bad_flag_is_one_line_and_exit_2(argv, capsys):
+    """argparse's own refusals too: one line naming the flag, no usage block."""
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error:" in err and "--help" in err, err

@@ -31,8 +31,17 @@ def command(sub, name: str, handler: _Handler, **kwargs) -> argparse.ArgumentPar
     return p
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its refusals in one line like every other (exit 2): the usage
+    it would print first points at ``--help`` instead. Sub-command parsers are of
+    the same class."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="gavagai", description=__doc__.splitlines()[0])
+    p = _Parser(prog="gavagai", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     for name in COMMAND_MODULES:
         importlib.import_module(f"gavagai.cli.{name}").register(sub)
