@@ -134,3 +134,20 @@ def test_extreme_valid_rates_replay(tmp_path, good, capsys, rate):
     assert main(["replay", str(good), "--rate", rate, "--report", str(report)]) == 0
     run = json.loads(report.read_text())["runs"]["path.csv"]
     assert np.isfinite(run["position_rms_mm"])
+
+
+def test_a_folder_a_text_npz_and_complex_times_are_named(tmp_path, capsys):
+    """A folder is no path file; numpy calls any non-zip file "pickled data" and drops
+    complex parts with a warning: each is one line naming what it is."""
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "garbage.npz").write_text("t,x,y\n0,0,-1.4\n")
+    t = np.linspace(0, 1, 20)
+    np.savez(tmp_path / "complex.npz", t=t + 1j, xy=np.c_[0 * t, -1.4 + 0.1 * t])
+    for name, words in (
+        ("adir", "is a folder"),
+        ("garbage.npz", "not a zip archive"),
+        ("complex.npz", "t: holds complex numbers"),
+    ):
+        assert main(["replay", str(tmp_path / name)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and words in err and "Warning" not in err, err

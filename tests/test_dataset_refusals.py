@@ -170,3 +170,11 @@ def test_impossible_or_mistyped_fields_are_refused_before_any_work(ds, edit, fie
     _edit(ds, edit)
     n = len(json.loads((ds / "manifest.json").read_text())["records"])
     _refused(ds, ds / "manifest.json", field.replace("[-1]", f"[{n - 1}]"))
+
+
+def test_a_sound_shorter_than_one_mfcc_window_is_refused(ds):
+    import soundfile as sf
+
+    rec = _manifest(ds)["records"][0]
+    sf.write(ds / rec["audio"], np.zeros(10, np.int16), 22050, subtype="PCM_16")
+    _refused(ds, ds / rec["audio"], text="at least 25 ms")

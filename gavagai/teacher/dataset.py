@@ -155,6 +155,10 @@ def _xy(value, src, field, reachable=None) -> np.ndarray:
 #: Longest utterance a record may hold (seconds): a word or two, not a recording session.
 MAX_AUDIO_S = 30.0
 
+#: Shortest: one MFCC window (512 samples at 22 050 Hz, 23 ms); a shorter sound is
+#: padded by librosa with a warning and heard as nothing.
+MIN_AUDIO_S = 0.025
+
 
 def _read_manifest(folder: Path) -> tuple[Path, list]:
     if not folder.is_dir():
@@ -243,6 +247,10 @@ def _read_audio(path: Path) -> np.ndarray:
         raise InputError(path, None, "empty, or holds NaN or infinite samples")
     if len(audio) > MAX_AUDIO_S * sr:
         raise InputError(path, None, f"{len(audio) / sr:.1f} s long; at most {MAX_AUDIO_S:g} s")
+    if len(audio) < MIN_AUDIO_S * sr:
+        raise InputError(
+            path, None, f"{len(audio) / sr * 1000:.0f} ms long; at least {MIN_AUDIO_S * 1000:g} ms"
+        )
     wave = np.clip(audio.mean(axis=1), -1.0, 1.0)
     if sr != SAMPLE_RATE:
         wave = librosa.resample(wave, orig_sr=sr, target_sr=SAMPLE_RATE)
@@ -251,10 +259,12 @@ def _read_audio(path: Path) -> np.ndarray:
 
 def _array(z, key: str, path: Path, shape: tuple) -> np.ndarray:
     """Array ``key`` of an ``.npz``: finite floats of the given shape (-1: any length)."""
+    from gavagai.teacher.pathfile import real_array
+
     if key not in z:
         raise InputError(path, key, "missing array")
     try:
-        a = np.asarray(z[key], dtype=float)
+        a = real_array(z[key], path, key)
     except (TypeError, ValueError) as exc:
         raise InputError(path, key, f"not numbers ({exc})") from None
     if a.ndim != len(shape) or any(s not in (-1, n) for s, n in zip(shape, a.shape, strict=True)):
@@ -265,6 +275,10 @@ def _array(z, key: str, path: Path, shape: tuple) -> np.ndarray:
 
 
 def _read_path(ep: Episode, ppath: Path, reachable) -> None:
+    import zipfile
+
+    if not zipfile.is_zipfile(ppath):  # numpy would call any other file pickled data
+        raise InputError(ppath, None, "not an .npz file (not a zip archive of arrays)")
     try:
         z = np.load(ppath, allow_pickle=False)
     except Exception as exc:

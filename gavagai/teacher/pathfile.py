@@ -33,6 +33,8 @@ times, no NaN, every point within the arm's reach."""
 def load_path(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Read and validate a hand path: returns ``times`` (N,) and ``positions`` (N, 2)."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(path, None, "is a folder: name a .csv or .npz path file")
     if not path.is_file():
         raise InputError(path, None, "no such file")
     if path.suffix == ".npz":
@@ -43,14 +45,27 @@ def load_path(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return t, xy
 
 
+def real_array(a, path: Path, key: str) -> np.ndarray:
+    """``a`` as floats; complex values are refused (numpy would drop their imaginary
+    parts with a warning)."""
+    a = np.asarray(a)
+    if a.dtype.kind == "c":
+        raise InputError(path, key, "holds complex numbers: expected real numbers")
+    return np.asarray(a, float)
+
+
 def _load_npz(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    import zipfile
+
+    if not zipfile.is_zipfile(path):  # numpy would call any other file pickled data
+        raise InputError(path, None, "not an .npz file (not a zip archive of arrays)")
     try:
         with np.load(path, allow_pickle=False) as z:
             missing = [k for k in ("t", "xy") if k not in z]
             if missing:
                 raise InputError(path, missing[0], f"missing array {missing[0]!r} (have {list(z)})")
-            t = np.asarray(z["t"], float).reshape(-1)
-            xy = np.asarray(z["xy"], float)
+            t = real_array(z["t"], path, "t").reshape(-1)
+            xy = real_array(z["xy"], path, "xy")
     except InputError:
         raise
     except Exception as exc:
