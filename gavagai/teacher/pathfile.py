@@ -49,7 +49,7 @@ def real_array(a, path: Path, key: str) -> np.ndarray:
     """``a`` as floats; complex values are refused (numpy would drop their imaginary
     parts with a warning)."""
     a = np.asarray(a)
-    if a.dtype.kind == "c":
+    if np.iscomplexobj(a):
         raise InputError(path, key, "holds complex numbers: expected real numbers")
     return np.asarray(a, float)
 

@@ -294,8 +294,9 @@ MAX_TASK_NAME = 40
 
 #: The largest positive number a response takes (lengths, laps): far past any
 #: workspace (the arm reaches about 3 units), whose reach check then says where the
-#: figure lands; a radius of 1e308 overflowed the figure's sampling before that.
-MAX_LENGTH = 1e6
+#: figure lands, in floating point; a radius of 1e308 overflowed before that (1e300
+#: said "reaches (nan, nan)").
+MAX_LENGTH = 1e100
 MAX_WORD = 40
 _TASK_KEYS = {"name", "speech", "gesture", "object", "start", "response", "framing"}
 
