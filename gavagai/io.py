@@ -132,7 +132,7 @@ def _check_ours(target: Path, out: Path, field: str) -> None:
             f"was not written by gavagai (no {MARKER}); --force replaces only gavagai's own "
             "output folders: remove it yourself or choose another folder",
         )
-    if "files" not in marker:
+    if "files" not in marker or _paths(marker, "files") is None:
         raise InputError(
             out,
             field,
@@ -160,22 +160,36 @@ def listing(folder: Path) -> list[str]:
     return sorted(out)
 
 
+def _paths(marker: dict, key: str) -> list[str] | None:
+    """A marker's list of relative paths, or None when it is not a list of strings."""
+    value = marker.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        return None
+    return value
+
+
 def _foreign(target: Path) -> str | None:
     """The first path under ``target`` that no marker in it lists, or None.
 
-    A subfolder's own marker vouches for what is under it (a sweep's runs are
-    marked as they finish, the sweep's marker after them), and the summary files a
-    marker ``owns`` are ours before they first exist.
+    Walking from the top: a subfolder's own marker vouches for what is under it
+    only where a marker above lists or ``owns`` that subfolder (a sweep owns its
+    runs' folders, whose markers are written as each run ends, before the sweep's
+    is rewritten); ``owns`` also names summary files that are ours before they
+    first exist. A marker that is not gavagai's, or whose lists are not lists of
+    paths, vouches for nothing.
     """
     allowed: set[str] = set()
-    for root, _, files in os.walk(target, followlinks=False):
+    for root, _, files in os.walk(target, followlinks=False):  # parents first
         if MARKER not in files:
             continue
-        marker = read_marker(Path(root)) or {}
         rel = Path(root).relative_to(target)
         prefix = "" if rel == Path(".") else rel.as_posix() + "/"
-        allowed |= {prefix + MARKER} | {prefix + f for f in marker.get("files", [])}
-        allowed |= {prefix + f for f in marker.get("owns", [])}
+        marker = read_marker(Path(root))
+        listed = None if marker is None else _paths(marker, "files")
+        owns = None if marker is None else _paths(marker, "owns")
+        if listed is None or owns is None or (prefix and prefix not in allowed):
+            continue
+        allowed |= {prefix + MARKER} | {prefix + f for f in [*listed, *owns]}
     parents: set[str] = set()
     for q in allowed:  # every folder above an allowed path
         parts = q.rstrip("/").split("/")[:-1]
@@ -260,6 +274,8 @@ def make_work_folder(out: Path) -> Path:
 def commit_work_folder(work: Path, out: Path, command: str, **extra: str) -> None:
     """Mark ``work`` as gavagai's and swap it in for ``out`` (checked beforehand)."""
     work, out = Path(work), Path(out)
+    if out.exists() and any(out.iterdir()):  # checked before the run; a file may have come since
+        _check_ours(out, out, "--out")
     (work / _WORK_INFO).unlink()
     write_marker(work, command, **extra)
     if out.exists():

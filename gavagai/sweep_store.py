@@ -27,8 +27,8 @@ def job_hash(job: Job) -> str:
 
 
 def grid_hash(jobs: list[Job]) -> str:
-    """The sweep's identity: every job's folder and identity, in grid order."""
-    text = json.dumps([[j.key, job_hash(j)] for j in jobs])
+    """The sweep's identity: every job's folder and identity, whatever their order."""
+    text = json.dumps(sorted([j.key, job_hash(j)] for j in jobs))
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -36,6 +36,7 @@ def grid_hash(jobs: list[Job]) -> str:
 class SweepFolder:
     out: Path
     grid: str = ""
+    keys: tuple[str, ...] = ()
     failures: list[dict] = field(default_factory=list)
 
     @classmethod
@@ -49,7 +50,7 @@ class SweepFolder:
             for p in out.rglob(".gavagai-work.*"):
                 remove_stale_work(p.parent)  # runs a killed sweep was in the middle of
             check_output_folder(out, force=True, uses=uses)  # ours, nothing foreign
-            folder = cls(out, grid_hash(jobs))
+            folder = cls(out, grid_hash(jobs), tuple(j.key for j in jobs))
             folder._check_same_specs(jobs)
             if marker.get("grid") not in (None, folder.grid):
                 raise InputError(
@@ -63,14 +64,24 @@ class SweepFolder:
         if out.exists():
             _remove_ours(out)
         out.mkdir(parents=True)
-        folder = cls(out, grid_hash(jobs))
+        folder = cls(out, grid_hash(jobs), tuple(j.key for j in jobs))
         folder._mark()
         return folder
 
     def _mark(self) -> None:
+        from gavagai.evaluation.sweep_report import METRICS
         from gavagai.io import write_marker
 
-        owns = ("sweep.jsonl", "sweep.md", "stats.json")
+        # What the sweep writes before its marker lists it: each run's folder (its
+        # own marker vouches for what is in it), the summary and the plots.
+        owns = (
+            "sweep.jsonl",
+            "sweep.md",
+            "stats.json",
+            "plots/",
+            *(f"plots/{m}.png" for m in METRICS),
+            *(f"{k}/" for k in self.keys),
+        )
         write_marker(self.out, "sweep", owns=owns, grid=self.grid)
 
     def _check_same_specs(self, jobs: list[Job]) -> None:

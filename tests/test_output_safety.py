@@ -120,19 +120,50 @@ def test_force_refuses_a_users_file_however_deep(tmp_path):
 
 def test_a_subfolder_with_its_own_marker_and_owned_summaries_are_ours(tmp_path):
     """A sweep: each run's folder is marked as it finishes, the sweep's marker after
-    it (a kill between the two leaves a run the top marker does not list yet), and
-    the summary files the sweep's marker owns are ours before they exist."""
+    it (a kill between the two leaves a run the top marker does not list yet), so
+    the sweep's marker owns its runs' folders and its summary files before they
+    exist. A marked folder nobody above owns vouches for nothing: an earlier run a
+    user moved in, or a copied marker, is theirs."""
     out = tmp_path / "sweep"
     out.mkdir()
-    io.write_marker(out, "sweep", owns=("sweep.jsonl",))
+    io.write_marker(out, "sweep", owns=("sweep.jsonl", "exp/base/seed_0/"))
     run = out / "exp" / "base" / "seed_0"
     with io.work_folder(run, "sweep-run") as work:
         (work / "report.json").write_text("{}")
     (out / "sweep.jsonl").write_text("{}\n")
     io.check_output_folder(out, force=True)
-    (out / "exp" / "base" / "seed_0" / "notes.txt").write_text("mine")
+    (run / "notes.txt").write_text("mine")
     with pytest.raises(InputError, match=re.escape("exp/base/seed_0/notes.txt")):
         io.check_output_folder(out, force=True)
+    (run / "notes.txt").unlink()
+    with io.work_folder(out / "my_kept_results", "run") as work:  # a run the user keeps
+        (work / "report.json").write_text("{}")
+    with pytest.raises(InputError, match="my_kept_results"):
+        io.check_output_folder(out, force=True)
+
+
+@pytest.mark.parametrize("files", [None, 3, "report.json", [1], [["a"]]])
+def test_a_damaged_marker_vouches_for_nothing(tmp_path, files):
+    out = tmp_path / "out"
+    with io.work_folder(out, "run") as work:
+        (work / "report.json").write_text("{}")
+    marker = io.read_marker(out)
+    (out / io.MARKER).write_text(json.dumps({**marker, "files": files}))
+    with pytest.raises(InputError, match=r"older gavagai|did not write"):
+        io.check_output_folder(out, force=True)
+
+
+def test_a_file_added_during_the_run_is_not_replaced(tmp_path):
+    """Ownership is checked again when the finished run replaces the folder."""
+    out = tmp_path / "out"
+    with io.work_folder(out, "run") as work:
+        (work / "report.json").write_text("{}")
+    io.check_output_folder(out, force=True)  # at the start of the next run
+    (out / "my_notes.txt").write_text("mine")  # while it works
+    with pytest.raises(InputError, match=r"my_notes\.txt"), io.work_folder(out, "run") as work:
+        (work / "report.json").write_text("{}")
+    assert (out / "my_notes.txt").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no work folder left
 
 
 def test_out_naming_a_file_is_refused(spec, tmp_path, capsys):

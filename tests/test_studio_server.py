@@ -120,6 +120,15 @@ def _bad_demos() -> list[tuple[dict | bytes, int, str]]:
         ),
         ({**good, "path": {"t": [False, *p["t"][1:]], "xy": p["xy"]}}, 422, "must hold numbers"),
         (b"[" * 100_000 + b"]" * 100_000, 400, "nested too deeply"),
+        (  # deep enough to overflow a recursive check, not the JSON parser
+            json.dumps(good)
+            .replace('"object": [0.2', '"object": ' + "[" * 600 + "[0.2")
+            .replace('1.5], "start"', "1.5]" + "]" * 600 + ', "start"')
+            .encode(),
+            422,
+            "object: expected [x, y]",
+        ),
+        ({**good, "object": ["0.2", "1.5"]}, 422, "object: expected [x, y]"),
     ]
 
 

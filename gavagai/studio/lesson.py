@@ -53,7 +53,12 @@ def _hold(folder: Path) -> None:
     key = folder.resolve()
     if key in _HELD:
         return
-    fd = os.open(key / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fd = os.open(key / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as exc:
+        raise InputError(
+            folder, "--data", f"cannot lock the lesson ({exc.strerror}): is the folder writable?"
+        ) from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:

@@ -47,16 +47,24 @@ LIMITS = {
 CONTROL_RATE_HZ = 20.0
 
 
-def _has_bool(value) -> bool:
-    return isinstance(value, bool) or (isinstance(value, list) and any(map(_has_bool, value)))
+def _not_number(value) -> bool:
+    """Whether nested lists hold anything but JSON numbers (iterative: any depth)."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, list):
+            stack.extend(v)
+        elif isinstance(v, bool) or not isinstance(v, int | float):
+            return True
+    return False
 
 
 def numbers(value) -> np.ndarray:
     """JSON numbers (in lists) as a float array; raises ValueError for anything else:
-    ``true`` is no coordinate (numpy reads it as 1), and an integer past a float's
-    range (``1e400`` written out) is no distance on a table."""
-    if _has_bool(value):
-        raise ValueError("true or false is not a number")
+    ``true`` is no coordinate (numpy reads it as 1), nor ``"0.5"``, and an integer
+    past a float's range (``1e400`` written out) is no distance on a table."""
+    if _not_number(value):
+        raise ValueError("expected numbers")
     try:
         return np.asarray(value, float)
     except (TypeError, OverflowError) as exc:

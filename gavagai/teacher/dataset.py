@@ -138,7 +138,9 @@ def save_dataset(episodes: list[Episode], folder: str | Path) -> Path:
 
 def _xy(value, src, field, reachable=None) -> np.ndarray:
     """A point ``[x, y]`` of numbers (not true/false), inside the workspace if asked."""
-    numeric = isinstance(value, list) and not any(isinstance(v, bool) for v in value)
+    numeric = isinstance(value, list) and all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in value
+    )
     try:
         a = np.asarray(value, float) if numeric else None
     except (TypeError, ValueError, OverflowError):
