@@ -195,9 +195,21 @@ def _foreign(target: Path) -> str | None:
         parts = q.rstrip("/").split("/")[:-1]
         parents |= {"/".join(parts[: i + 1]) + "/" for i in range(len(parts))}
     for path in listing(target):
-        if path not in allowed and path not in parents:
+        if path not in allowed and path not in parents and _debris_of(path) not in allowed:
             return path.rstrip("/")
     return None
+
+
+#: :func:`atomic_file`'s temporary name, ``.<name>.<8 random characters><suffix>``.
+_TEMPORARY = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}(\.[A-Za-z0-9]+)?")
+
+
+def _debris_of(path: str) -> str | None:
+    """The file whose atomic write a killed process left ``path`` of, or None: the
+    temporary of a file a marker lists is ours too (a sweep killed mid-write)."""
+    head, _, name = path.rpartition("/")
+    m = _TEMPORARY.fullmatch(name)
+    return None if m is None else (f"{head}/" if head else "") + m.group("name")
 
 
 def read_marker(folder: Path) -> dict | None:

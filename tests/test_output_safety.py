@@ -380,3 +380,18 @@ def test_a_bad_flag_is_one_line_and_exit_2(argv, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error:" in err and "--help" in err, err
+
+
+def test_the_temporary_of_an_atomic_write_killed_midway_is_ours(tmp_path):
+    """A sweep killed while rewriting its marker or summary leaves ``.<name>.<random>.part``
+    beside it: the debris of a file gavagai owns, so resume and --force go on; any
+    other hidden file is still the user's."""
+    out = tmp_path / "sweep"
+    out.mkdir()
+    io.write_marker(out, "sweep", owns=("sweep.jsonl",))
+    (out / f".{io.MARKER}.k3j_x9q2.part").write_text("{")
+    (out / ".sweep.jsonl.ab12cd34.part").write_text("{")
+    io.check_output_folder(out, force=True)
+    (out / ".notes.ab12cd34.part").write_text("mine")
+    with pytest.raises(InputError, match=r"\.notes"):
+        io.check_output_folder(out, force=True)
