@@ -22,6 +22,7 @@ from gavagai.body.physics import MAX_SPEED
 from gavagai.errors import InputError
 from gavagai.teacher import speech
 from gavagai.teacher.demos import Episode, Percept
+from gavagai.teacher.pathfile import json_numbers
 
 #: Caps on what one request may hold (docs/studio.md says why each).
 LIMITS = {
@@ -47,33 +48,9 @@ LIMITS = {
 CONTROL_RATE_HZ = 20.0
 
 
-def _not_number(value) -> bool:
-    """Whether nested lists hold anything but JSON numbers (iterative: any depth)."""
-    stack = [value]
-    while stack:
-        v = stack.pop()
-        if isinstance(v, list):
-            stack.extend(v)
-        elif isinstance(v, bool) or not isinstance(v, int | float):
-            return True
-    return False
-
-
-def numbers(value) -> np.ndarray:
-    """JSON numbers (in lists) as a float array; raises ValueError for anything else:
-    ``true`` is no coordinate (numpy reads it as 1), nor ``"0.5"``, and an integer
-    past a float's range (``1e400`` written out) is no distance on a table."""
-    if _not_number(value):
-        raise ValueError("expected numbers")
-    try:
-        return np.asarray(value, float)
-    except (TypeError, OverflowError) as exc:
-        raise ValueError(str(exc)) from None
-
-
 def _xy(value, field: str) -> np.ndarray:
     try:
-        a = numbers(value)
+        a = json_numbers(value)
     except ValueError:
         a = None
     if a is None or a.shape != (2,) or not np.isfinite(a).all():
@@ -250,7 +227,7 @@ def _gesture(value, rng) -> tuple[np.ndarray | None, dict]:
     if not isinstance(pts, list) or not 10 <= len(pts) <= n:
         raise InputError(None, "gesture.points", f"draw a gesture: 10-{n} points")
     try:
-        p = numbers(pts)
+        p = json_numbers(pts)
     except ValueError:
         p = np.zeros(0)
     if p.shape != (len(pts), 2) or not np.isfinite(p).all() or np.abs(p).max() > 10:
@@ -318,7 +295,7 @@ def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarra
     if not isinstance(t, list) or not isinstance(xy, list) or not 2 <= len(t) <= n:
         raise InputError(None, "path", f"draw a movement: 2-{n} samples of t and xy")
     try:
-        t, xy = numbers(t), numbers(xy)
+        t, xy = json_numbers(t), json_numbers(xy)
     except ValueError:
         raise InputError(None, "path", "t and xy must hold numbers") from None
     if t.shape != (len(xy),) or xy.shape != (len(t), 2):

@@ -138,12 +138,11 @@ def save_dataset(episodes: list[Episode], folder: str | Path) -> Path:
 
 def _xy(value, src, field, reachable=None) -> np.ndarray:
     """A point ``[x, y]`` of numbers (not true/false), inside the workspace if asked."""
-    numeric = isinstance(value, list) and all(
-        isinstance(v, int | float) and not isinstance(v, bool) for v in value
-    )
+    from gavagai.teacher.pathfile import json_numbers
+
     try:
-        a = np.asarray(value, float) if numeric else None
-    except (TypeError, ValueError, OverflowError):
+        a = json_numbers(value) if isinstance(value, list) else None
+    except ValueError:
         a = None
     if a is None or a.shape != (2,) or not np.isfinite(a).all():
         raise InputError(src, field, f"expected [x, y] numbers, got {value!r:.60}")
@@ -277,10 +276,9 @@ def _array(z, key: str, path: Path, shape: tuple) -> np.ndarray:
 
 
 def _read_path(ep: Episode, ppath: Path, reachable) -> None:
-    import zipfile
+    from gavagai.teacher.pathfile import check_npz
 
-    if not zipfile.is_zipfile(ppath):  # numpy would call any other file pickled data
-        raise InputError(ppath, None, "not an .npz file (not a zip archive of arrays)")
+    check_npz(ppath)
     try:
         z = np.load(ppath, allow_pickle=False)
     except Exception as exc:

@@ -45,6 +45,38 @@ def load_path(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return t, xy
 
 
+def _not_number(value) -> bool:
+    """Whether nested lists hold anything but JSON numbers (iterative: any depth)."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, list):
+            stack.extend(v)
+        elif isinstance(v, bool) or not isinstance(v, int | float):
+            return True
+    return False
+
+
+def json_numbers(value) -> np.ndarray:
+    """JSON numbers (in lists) as a float array; raises ValueError for anything else:
+    ``true`` is no coordinate (numpy reads it as 1), nor ``"0.5"``, and an integer
+    past a float's range (``1e400`` written out) is no distance on a table."""
+    if _not_number(value):
+        raise ValueError("expected numbers")
+    try:
+        return np.asarray(value, float)
+    except (TypeError, OverflowError) as exc:
+        raise ValueError(str(exc)) from None
+
+
+def check_npz(path: Path) -> None:
+    """Refuse a file that is not a zip archive: numpy calls any other file pickled data."""
+    import zipfile
+
+    if not zipfile.is_zipfile(path):
+        raise InputError(path, None, "not an .npz file (not a zip archive of arrays)")
+
+
 def real_array(a, path: Path, key: str) -> np.ndarray:
     """``a`` as floats; complex values are refused (numpy would drop their imaginary
     parts with a warning)."""
@@ -55,10 +87,7 @@ def real_array(a, path: Path, key: str) -> np.ndarray:
 
 
 def _load_npz(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    import zipfile
-
-    if not zipfile.is_zipfile(path):  # numpy would call any other file pickled data
-        raise InputError(path, None, "not an .npz file (not a zip archive of arrays)")
+    check_npz(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             missing = [k for k in ("t", "xy") if k not in z]
