@@ -214,8 +214,8 @@ def _groups(result, demos) -> list[GroupSummary]:
         ids, tasks = [demos[i].id for i in members], [demos[i].task for i in members]
         return GroupSummary(g, framing, ids, tasks, *origin(g), *moved(members))
 
-    def moved(members: np.ndarray) -> tuple[list[dict], list[str], list[str]]:
-        """The splits behind a group, its members moved in and adopted."""
+    def moved(members: np.ndarray) -> list[list[str]]:
+        """A group's members moved in by reassignment, then those adopted."""
         out = []
         for name in ("reassigned_", "adopted_"):
             rows = set(np.asarray(getattr(L, name, ()), int).tolist())
