@@ -129,6 +129,12 @@ def _bad_demos() -> list[tuple[dict | bytes, int, str]]:
             "object: expected [x, y]",
         ),
         ({**good, "object": ["0.2", "1.5"]}, 422, "object: expected [x, y]"),
+        # a misspelt key would be ignored and the default stored in its place
+        ({**good, "lable": "wave"}, 422, "lable: unknown key"),
+        ({**good, "speech": {"kind": "word", "text": "hi", "voise": "fr"}}, 422, "speech.voise"),
+        ({**good, "gesture": {"kind": "lasa", "shape": "Sine", "points": []}}, 422, "gesture.po"),
+        ({**good, "path": {**p, "dt": 0.02}}, 422, "path.dt: unknown key"),
+        ({**good, "learner": "paper"}, 422, "learner: unknown key"),
     ]
 
 
@@ -139,6 +145,7 @@ def declared(server, path: str, n: int) -> tuple[int, dict]:
     conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=30)
     conn.putrequest("POST", path)
     conn.putheader("Content-Length", str(n))
+    conn.putheader("Content-Type", "application/json")
     conn.endheaders()
     r = conn.getresponse()
     out = r.status, json.loads(r.read())
@@ -151,6 +158,12 @@ def test_malformed_demonstrations_are_refused_and_nothing_is_stored(server):
         raw = body if isinstance(body, bytes) else json.dumps(body).encode()
         code, answer = server.request("POST", "/api/demos", raw)
         assert (code, words in answer.get("error", "")) == (status, True), (answer, words)
+    # only a body declared as JSON is read: a form of another origin needs no preflight
+    for ctype in ("text/plain", "application/x-www-form-urlencoded"):
+        code, answer = server.request(
+            "POST", "/api/demos", json.dumps(path_body(*circle_path(START, OBJECT))).encode(), ctype
+        )
+        assert code == 415 and answer["field"] == "Content-Type", answer
     code, answer = declared(server, "/api/demos", 2_500_000)
     assert code == 413 and "at most 2000000" in answer["error"]
     assert server.request("GET", "/api/lesson")[1]["records"] == []

@@ -38,6 +38,13 @@ class RequestTooLarge(Exception):
     pass
 
 
+class NotJSON(Exception):
+    """A body not declared as JSON: refused unread, so that a page of another origin
+    cannot post a form (text/plain needs no CORS preflight) to a local studio."""
+
+    field = "Content-Type"
+
+
 def _error(exc: Exception, status: int = 422) -> JSONResponse:
     field = getattr(exc, "field", None)
     return JSONResponse({"error": str(exc), "field": field}, status_code=status)
@@ -57,6 +64,9 @@ async def _body(request: Request, cap: int) -> bytes:
 
 
 async def _json(request: Request):
+    media = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if media != "application/json":
+        raise NotJSON(f"expected application/json, got {media or 'none'}")
     data = await _body(request, teach.LIMITS["max_request_bytes"])
     try:
         return json.loads(data.decode("utf-8"))
@@ -121,7 +131,7 @@ class Studio:
 
     # ------------------------------------------------------------------ actions
     def add_demo(self, body) -> dict:
-        ctx = teach.parse_context(body, self.recordings, self.env.physics)
+        ctx = teach.parse_context(body, self.recordings, self.env.physics, ("path",))
         t, xy, rest_s = teach.parse_path(body.get("path"), ctx.start, self.env.physics)
         ep = teach.episode(ctx, "demo")
         ep.path_t, ep.path_xy = t, xy
@@ -153,7 +163,7 @@ class Studio:
                 f"the {learner} learner found no group in this lesson: test with another "
                 "learner, or show each task more often and Learn again",
             )
-        ctx = teach.parse_context(body, self.recordings, self.env.physics)
+        ctx = teach.parse_context(body, self.recordings, self.env.physics, ("learner",))
         ep = teach.episode(ctx, "test")
         self.lesson.add(ep, ctx.notes)
 
@@ -260,6 +270,8 @@ async def _with_json(request: Request, fn) -> Response:
         body = await _json(request)
     except RequestTooLarge as exc:
         return _error(exc, 413)
+    except NotJSON as exc:
+        return _error(exc, 415)
     except InputError as exc:
         return _error(exc, 400)
     return await _guarded(fn, body)

@@ -58,11 +58,34 @@ def _xy(value, field: str) -> np.ndarray:
     return a
 
 
+#: The keys each kind of speech and gesture takes besides ``kind``.
+KIND_KEYS = {
+    "none": (),
+    "word": ("text", "voice"),
+    "recording": ("recording",),
+    "drawn": ("points",),
+    "lasa": ("shape",),
+}
+#: The keys of a demonstration's or test's context (``path`` and ``learner`` are the
+#: endpoints' own).
+CONTEXT_KEYS = ("object", "start", "speech", "gesture", "label", "contact")
+
+
+def known_keys(value: dict, field: str | None, allowed: tuple[str, ...]) -> None:
+    """Refuse a key the request format does not have: a misspelt ``"lable"`` or
+    ``"voise"`` would otherwise be ignored and the default stored in its place."""
+    extra = sorted(str(k) for k in value if k not in allowed)
+    if extra:
+        where = f"{field}.{extra[0]}" if field else extra[0]
+        raise InputError(None, where, f"unknown key; expected {', '.join(allowed)}")
+
+
 def _table(value, field: str, kinds: tuple[str, ...]) -> dict:
     if value is None:
         return {"kind": "none"}
     if not isinstance(value, dict) or value.get("kind") not in kinds:
         raise InputError(None, field, f"expected an object with kind one of {', '.join(kinds)}")
+    known_keys(value, field, ("kind", *KIND_KEYS[value["kind"]]))
     return value
 
 
@@ -237,10 +260,12 @@ def _gesture(value, rng) -> tuple[np.ndarray | None, dict]:
     return p, {"kind": "drawn", "points": len(p)}
 
 
-def parse_context(body, recordings: Recordings, physics) -> Context:
-    """The context part of a demonstration or test request."""
+def parse_context(body, recordings: Recordings, physics, extra: tuple[str, ...] = ()) -> Context:
+    """The context part of a demonstration or test request (``extra``: the endpoint's
+    other keys)."""
     if not isinstance(body, dict):
         raise InputError(None, None, "expected a JSON object")
+    known_keys(body, None, (*CONTEXT_KEYS, *extra))
     obj, start = _xy(body.get("object"), "object"), _xy(body.get("start"), "start")
     if not physics.reachable_mask(obj):
         raise InputError(None, "object", f"({obj[0]:g}, {obj[1]:g}) is off the table")
@@ -290,6 +315,7 @@ def parse_path(value, start: np.ndarray, physics) -> tuple[np.ndarray, np.ndarra
 
     if not isinstance(value, dict):
         raise InputError(None, "path", "expected {t: [...], xy: [[x, y], ...]}")
+    known_keys(value, "path", ("t", "xy"))
     t, xy = value.get("t"), value.get("xy")
     n = LIMITS["max_path_samples"]
     if not isinstance(t, list) or not isinstance(xy, list) or not 2 <= len(t) <= n:
