@@ -504,8 +504,10 @@ def test_reaches_to_one_target_from_two_start_regions_are_not_split_by_route():
     m = ContextRegrouping().fit(x, np.zeros(12, int), [0], [False], CHANNELS, [ends], [paths])
     assert m.split_ == [] and m.n_groups_ == 1
     spread = [np.linspace(s, target + rng.normal(0, 0.05 * 1.4, 2), 90) for s in starts]
-    second = ContextRegrouping()._two_routes(spread)
-    assert second is not None and len(set(second[:6])) == 1 and second[0] != second[6]
+    found = ContextRegrouping()._two_routes(spread)
+    assert found is not None
+    second, separation = found
+    assert len(set(second[:6])) == 1 and second[0] != second[6] and separation >= 4
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), True, "0.5"])

@@ -474,7 +474,6 @@ class ContextRegrouping:
         contact = [bool(c) for c in contact]
         self.split_, self.split_rules_, self.joined_ = [], [], []
         self._history = [[] for _ in framings]  # per group (growing list): its splits
-        self._ratio = None  # the separation of the last candidate split
         keep = labels >= 0
         if keep.any():
             x = np.asarray(contexts, float)
@@ -495,15 +494,16 @@ class ContextRegrouping:
         g = 0
         while g < len(framings):
             members = np.flatnonzero(labels == g)
-            second, rule = self._two_places(members, ends[framings[g]]), "ends"
+            found, rule = self._two_places(members, ends[framings[g]]), "ends"
             if paths is not None:
                 own_paths = [np.asarray(paths[framings[g]][i], float) for i in members]
-                second = self._guarded(second, members, ends[framings[g]], own_paths)
-                if second is None:
-                    second, rule = self._two_routes(own_paths), "route"
-            if second is None:
+                found = self._guarded(found, members, ends[framings[g]], own_paths)
+                if found is None:
+                    found, rule = self._two_routes(own_paths), "route"
+            if found is None:
                 g += 1
                 continue
+            second, separation = found
             rows = np.searchsorted(keep, members)
             a, b = np.zeros(len(keep), bool), np.zeros(len(keep), bool)
             a[rows[~second]], b[rows[second]] = True, True
@@ -511,7 +511,7 @@ class ContextRegrouping:
                 g += 1
                 continue
             self.split_.append((g, int((~second).sum()), int(second.sum())))
-            self.split_rules_.append({"rule": rule, "separation": self._ratio})
+            self.split_rules_.append({"rule": rule, "separation": separation})
             self._history[g] = [*self._history[g], self.split_rules_[-1]]
             self._history.append(list(self._history[g]))
             labels[members[second]] = len(framings)
@@ -519,32 +519,35 @@ class ContextRegrouping:
             origin.append(origin[g])
             contact.append(contact[g])  # the group was all one contact (a cannot-link)
 
-    def _two_places(self, members: np.ndarray, ends: np.ndarray) -> np.ndarray | None:
-        """The second part of a split of ``members`` by end point, or None."""
+    def _two_places(self, members: np.ndarray, ends: np.ndarray) -> tuple | None:
+        """The second part of a split of ``members`` by end point and its
+        separation, or None."""
         if len(members) < 2 * self.min_part:
             return None
         e = np.asarray(ends, float)[members]
         second = two_means(e)
         if min(second.sum(), (~second).sum()) < self.min_part:
             return None
-        self._ratio = end_separation(e, second)
-        return second if self._ratio >= self.end_separation else None
+        ratio = end_separation(e, second)
+        return (second, ratio) if ratio >= self.end_separation else None
 
     @staticmethod
-    def _guarded(second, members, ends, own_paths) -> np.ndarray | None:
-        """``second`` unless one part ends on the other's figure or in its place."""
-        if second is None:
+    def _guarded(found, members, ends, own_paths) -> tuple | None:
+        """``found`` (a split and its separation) unless one part ends on the other's
+        figure or in its place."""
+        if found is None:
             return None
+        second = found[0]
         e = np.asarray(ends, float)[members]
         if off_path(e, own_paths, second) <= OFF_PATH:
             return None  # one figure, entered at one of two places
         if end_gap(e, own_paths, second) < MIN_END_GAP:
             return None  # one place, within the body's precision
-        return second
+        return found
 
-    def _two_routes(self, own_paths) -> np.ndarray | None:
+    def _two_routes(self, own_paths) -> tuple | None:
         """The second part of a split of a group by its paths (in the group's
-        framing, the hand's position), or None: two figures that agree in
+        framing, the hand's position) and its separation, or None: two figures that agree in
         direction, such as concentric circles, end anywhere on them.
 
         Never for movements that all end in one place (RMS spread of the ends
@@ -568,13 +571,13 @@ class ContextRegrouping:
         second = two_medoids(d)
         if min(second.sum(), (~second).sum()) < self.min_part:
             return None
-        self._ratio = path_separation(d, second)
-        if self._ratio < self.path_separation:
+        ratio = path_separation(d, second)
+        if ratio < self.path_separation:
             return None
         across = float(np.median(d[np.ix_(~second, second)]))
         if across < MIN_END_GAP * length:
             return None  # one route, within the body's precision (as :func:`end_gap`)
-        return second
+        return second, ratio
 
     def _join(self, blocks, own, framings, contact, overrules) -> list[list[int]]:
         pieces = [[g] for g in range(len(framings))]  # groups in each joined group
