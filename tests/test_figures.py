@@ -220,20 +220,29 @@ def test_distance_map_larger_than_its_panel_is_drawn_as_block_geometric_means():
     assert none_good.mask.all()
 
 
-def test_reproductions_title_colours_mark_success(tmp_path, demo_data):
+def test_reproductions_title_colours_mark_success(tmp_path, demo_data, monkeypatch):
     d = demo_data
     tasks = ["a", "b", "c"]
     mixed = _image(F.reproductions(tmp_path / "r.png", _runs(d), task_order=tasks, dpi=100))
     assert _has_colour(mixed, F._SUCCESS, tol=0.05) and _has_colour(mixed, F._FAILURE, tol=0.05)
     assert _has_colour(mixed, F._OBJECT, tol=0.05)
-    good = _image(
-        F.reproductions(tmp_path / "r2.png", _runs(d, (True,) * 5), task_order=tasks, dpi=100)
+    fig = _drawn_figure(
+        monkeypatch,
+        lambda: F.reproductions(
+            tmp_path / "r2.png", _runs(d, (True,) * 5), task_order=tasks, dpi=100
+        ),
     )
+    good = _image(tmp_path / "r2.png")
     assert not _has_colour(good, F._FAILURE, tol=0.05)
-    # 3 task rows x 2 columns (task c has one run: the second panel is left empty),
-    # at least as wide as the title and the legend
-    width = max(F._PANEL_IN * 2 + 1.6, F._TEXT_WIDTH_IN)
-    assert good.shape[1] == pytest.approx(width * 100, abs=2)
+    # 3 task rows x 2 columns (task c has one run: the second panel is left empty):
+    # every panel keeps its full width beside the row labels (the width once left
+    # the labels out, and the panels shrank), the figure at least as wide as the
+    # title and the legend
+    w_in, h_in = fig.get_size_inches()
+    cells = [ax.get_position(original=True) for ax in fig.axes[:6]]  # then the colour bar
+    assert [c.width * w_in for c in cells] == pytest.approx([F._PANEL_IN] * 6, abs=1e-6)
+    assert cells[0].x0 * w_in > 0.9  # the row labels' margin ("task a", two lines)
+    assert w_in >= F._TEXT_WIDTH_IN and good.shape[1] == pytest.approx(w_in * 100, abs=2)
     assert good.shape[0] > good.shape[1]
 
 

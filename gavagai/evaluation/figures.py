@@ -969,16 +969,17 @@ def reproductions(
         left = 0.55 + 0.075 * chars + 0.17 * (lines - 1)
         # At least as wide as the title and the legend under the panels (one test a
         # task left them cut at both edges); the panels keep their size, centred.
-        natural = panel_w * n_cols + 1.6
-        width, height = max(natural, _TEXT_WIDTH_IN), panel_h * n_rows + 1.3
+        gap_w, right = 0.35, 1.0
+        natural = left + panel_w * n_cols + gap_w * (n_cols - 1) + right
+        width, height = max(natural, _TEXT_WIDTH_IN), panel_h * n_rows + 1.45
         pad = (width - natural) / 2
         fig = _grid_figure(
             width,
             height,
             n_rows,
             n_cols,
-            margins=(left + pad, 1.0 + pad, 0.75, 0.85),
-            gaps=(0.35, 0.55),
+            margins=(left + pad, right + pad, 0.9, 0.85),
+            gaps=(gap_w, 0.55),
         )
         axes = np.array(
             [
