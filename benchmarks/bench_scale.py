@@ -19,7 +19,9 @@ Lines: ``bench="scale"`` per stage and N (``seconds`` wall, ``cpu_seconds``,
 ``peak_mib`` from tracemalloc: numpy's allocations, which include the returned
 tensor); ``bench="reference"`` the same for today's implementations
 (:func:`similarity_tensor_reference`, ``PaperGrouping(implementation="reference")``)
-at N <= 200 with ``speedup`` and ``max_abs_diff`` against the new ones;
+at N <= 200 with ``speedup`` and ``max_abs_diff`` against the new ones (one
+thread); ``bench="reference_all_cores"`` the similarity's speed-up with both on
+every core, as a run uses them (the reference's own default);
 ``bench="growth"`` the exponent ``b`` of ``cpu_seconds ~ N^b`` fitted on the three
 largest N; ``bench="memory"`` the tensor at N = 5000 in float64 (``8 F N^2`` bytes)
 and in float32 (``4 F N^2``, as the default learner stores it) and the similarity's
@@ -51,6 +53,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import sys
 import time
@@ -88,10 +91,31 @@ def measure(fn):
     return out, round(seconds, 3), round(cpu, 3), round(peak, 1)
 
 
-def similarity(states, velocities, setting: str, reference: bool = False):
+def similarity(states, velocities, setting: str, reference: bool = False, workers: int = 1):
     sym, gap = SETTINGS[setting]
     fn = similarity_tensor_reference if reference else similarity_tensor
-    return fn(states, velocities, sym, max_gap=gap, workers=1)
+    return fn(states, velocities, sym, max_gap=gap, workers=workers)
+
+
+def all_cores(states, velocities, setting: str, n: int) -> None:
+    """Both implementations on every core, as the learner runs them (``workers=-1``;
+    the k-d tree reference's default was -1 too, its queries spread over the cores):
+    the speed-up a run sees, beside the one-thread line of the same run."""
+    _, s, c, _ = measure(lambda: similarity(states, velocities, setting, workers=-1))
+    _, rs, rc, _ = measure(lambda: similarity(states, velocities, setting, True, workers=-1))
+    emit(
+        {
+            "bench": "reference_all_cores",
+            "stage": "similarity",
+            "setting": setting,
+            "N": n,
+            "cores": os.cpu_count(),
+            "seconds": s,
+            "reference_seconds": rs,
+            "speedup": round(rs / s, 2),
+            "speedup_cpu": round(rc / c, 2),
+        }
+    )
 
 
 def grouping(delta, setting: str, reference: bool = False):
@@ -151,6 +175,7 @@ def run_size(n: int, ref_up_to: int, rows: list) -> None:
                 "max_abs_diff": float(np.max(np.abs(ref - delta))),
             }
         )
+        all_cores(states, velocities, setting, n)
         if setting == "paper":
             rest, rs, rc, rp = measure(lambda d=delta: grouping(d, "paper", True))
             emit(
