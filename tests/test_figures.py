@@ -238,7 +238,7 @@ def test_reproductions_title_colours_mark_success(tmp_path, demo_data, monkeypat
     # every panel keeps its full width beside the row labels (the width once left
     # the labels out, and the panels shrank), the figure at least as wide as the
     # title and the legend
-    w_in, h_in = fig.get_size_inches()
+    w_in = fig.get_size_inches()[0]
     cells = [ax.get_position(original=True) for ax in fig.axes[:6]]  # then the colour bar
     assert [c.width * w_in for c in cells] == pytest.approx([F._PANEL_IN] * 6, abs=1e-6)
     assert cells[0].x0 * w_in > 0.9  # the row labels' margin ("task a", two lines)

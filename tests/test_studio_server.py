@@ -544,3 +544,22 @@ def test_a_second_server_on_a_served_lesson_is_refused(tmp_path):
     from gavagai.studio.lesson import Lesson
 
     assert Lesson(folder).records == []
+
+
+def test_a_closed_lesson_opens_in_another_process(tmp_path):
+    """The lock lives as long as the lesson is open (a server's shutdown closes it),
+    not as long as the process that once opened it."""
+    from gavagai.studio.lesson import Lesson
+
+    folder = tmp_path / "lesson"
+    lesson = Lesson(folder)
+    code = "import sys; from gavagai.studio.lesson import Lesson; Lesson(sys.argv[1])"
+
+    def other():
+        cmd = [sys.executable, "-c", code, str(folder)]
+        return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=60)
+
+    held = other()
+    assert held.returncode != 0 and "is open in another gavagai studio" in held.stderr
+    lesson.close()
+    assert other().returncode == 0

@@ -397,6 +397,7 @@ def make_app(folder: str | Path) -> Starlette:
     async def lifespan(app):
         yield
         studio.jobs.shutdown()
+        studio.lesson.close()
 
     app = Starlette(routes=ROUTES, lifespan=lifespan)
     app.state.studio = studio

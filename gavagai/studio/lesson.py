@@ -69,6 +69,13 @@ def _hold(folder: Path) -> None:
     _HELD[key] = fd
 
 
+def _release(folder: Path) -> None:
+    """Unlock ``folder`` if this process holds it (closing the descriptor drops the lock)."""
+    fd = _HELD.pop(folder.resolve(), None)
+    if fd is not None:
+        os.close(fd)
+
+
 class Lesson:
     """The lesson folder ``folder`` (created if missing) and its records, in order."""
 
@@ -82,6 +89,11 @@ class Lesson:
         self.revision = 0
         self.records: list[dict] = []
         self._open()
+
+    def close(self) -> None:
+        """Let another server open the folder (the server's shutdown calls this)."""
+        with self.lock:
+            _release(self.folder)
 
     # ------------------------------------------------------------------ opening
     def _open(self) -> None:
