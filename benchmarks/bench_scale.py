@@ -1,7 +1,8 @@
 """Learning at scale: time and memory of similarity and grouping up to N = 1000, as JSON lines.
 
 Run ``python3 benchmarks/bench_scale.py`` (about 15 minutes on this shared 2-core
-machine) or ``--quick`` (N <= 100, under a minute); ``--quality`` measures the
+machine), ``--quick`` (N <= 100, under a minute) or ``--sizes 200`` (one size, with
+its reference lines: about a minute); ``--quality`` measures the
 default grouping's ARI at 4, 10, 40 and 100 demonstrations per task instead.
 
 Data: experiment-1 tasks of ``benchmarks/bench_grouping.py`` (5 tasks, 3 framings,
@@ -331,6 +332,9 @@ def quality_runs(seeds: list[int], workers: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="N = 20, 50, 100 only")
+    parser.add_argument(
+        "--sizes", help="these N only, comma-separated (references at N <= 200): --sizes 200"
+    )
     parser.add_argument("--quality", action="store_true", help="ARI against demos per task")
     parser.add_argument("--run", action="store_true", help="a whole run, N = 1000, both learners")
     parser.add_argument(
@@ -355,6 +359,8 @@ def main() -> None:
         quality(range(5), (4, 10) if args.quick else (4, 10, 40, 100))
     else:
         sizes, ref_up_to = ((20, 50, 100), 100) if args.quick else ((20, 100, 200, 500, 1000), 200)
+        if args.sizes:
+            sizes, ref_up_to = tuple(int(n) for n in args.sizes.split(",")), 200
         rows: list = []
         for n in sizes:
             run_size(n, ref_up_to, rows)
