@@ -29,7 +29,7 @@ from pathlib import Path
 
 from gavagai.errors import InputError
 
-#: The file that marks a folder as written by gavagai (JSON: command, entries).
+#: The file that marks a folder as written by gavagai (JSON: command, files, owns).
 MARKER = ".gavagai-output.json"
 #: Prefix of work folders beside an output folder (``.gavagai-work.<name>.<random>``).
 WORK_PREFIX = ".gavagai-work."
@@ -225,11 +225,9 @@ def write_marker(folder: Path, command: str, owns: tuple[str, ...] = (), **extra
     """Mark ``folder`` as gavagai's, listing what is in it now, at any depth (and
     ``extra`` facts); ``owns``: top-level files the command writes later, ours
     before they first exist."""
-    entries = sorted(p.name for p in Path(folder).iterdir() if p.name != MARKER)
     data = {
         "tool": "gavagai",
         "command": command,
-        "entries": entries,
         "files": listing(folder),
         **({"owns": list(owns)} if owns else {}),
         **extra,

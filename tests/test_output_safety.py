@@ -227,7 +227,7 @@ def test_work_folder_is_removed_on_failure_and_swapped_in_on_success(tmp_path):
     with io.work_folder(out, "run") as work:
         (work / "report.json").write_text("{}")
     assert sorted(p.name for p in out.iterdir()) == [io.MARKER, "report.json"]
-    assert io.read_marker(out)["entries"] == ["report.json"]
+    assert io.read_marker(out)["files"] == ["report.json"]
     assert list(tmp_path.iterdir()) == [out]
 
 
