@@ -79,6 +79,13 @@ def is_safe_name(name: str) -> bool:
     return bool(SAFE_NAME.fullmatch(name)) and ".." not in name
 
 
+def name_part(text: str) -> str:
+    """``text`` as part of one file name: every character but letters, digits and
+    ``_ + -`` becomes ``_`` (a task named ``x/../../notes`` once wrote its video
+    outside the output folder); "1-circle" stays as it is."""
+    return re.sub(r"[^A-Za-z0-9_+-]", "_", text)
+
+
 # --------------------------------------------------------------------------- output folders
 def _inside(path: Path, folder: Path) -> bool:
     return path == folder or folder in path.parents

@@ -45,6 +45,9 @@ framing = "robot"
         ('speech = "flower"', f'speech = "{"flower " * 7}"', "tasks[0].speech"),
         ('speech = "point"', 'speech = { text = "%s" }' % ("p" * 41), "tasks[1].speech.text"),
         ('name = "box"', f'name = "{"b" * 41}"', "tasks[1].name"),
+        ('name = "box"', 'name = "a\\u0007b"', "tasks[1].name"),
+        ('speech = "flower"', 'speech = "..."', "tasks[0].speech"),
+        ('speech = "point"', 'speech = { text = "?", voice = "es" }', "tasks[1].speech.text"),
         ("radius = 0.5", "radius = 1e308", "tasks[0].response.radius"),
     ],
 )
@@ -87,14 +90,21 @@ def test_existing_output_is_not_overwritten(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_small_spec_end_to_end_with_videos(tmp_path, capsys):
+    """Videos are named after their task, a name with path tricks included (it once
+    wrote outside the output folder, over a user's file)."""
     spec = tmp_path / "tiny.toml"
-    spec.write_text(GOOD)
+    spec.write_text(GOOD.replace('name = "box"', 'name = "x/../../notes"'))
+    (tmp_path / "notes.mp4").write_text("mine")
     out = tmp_path / "out"
     assert main(["run", str(spec), "--out", str(out), "--quiet"]) == 0
+    assert (tmp_path / "notes.mp4").read_text() == "mine"
     report = json.loads((out / "report.json").read_text())
     assert report["learners"]["default"]["grouping"]["tasks_recovered"] == 2
     videos = sorted((out / "videos").glob("*.mp4"))
-    assert len(videos) == 2
+    assert len(videos) == 2 and sorted(p.name for p in (out / "videos").iterdir()) == [
+        v.name for v in videos
+    ]
+    assert any(v.name.endswith("_x_______notes.mp4") for v in videos), videos
     for v in videos:
         frames, fps = read_video(v)
         sec = report["learners"]["default"]
@@ -154,3 +164,23 @@ def test_demonstrations_with_nothing_alike_are_refused_in_one_line(tmp_path, cap
     )
     assert "found no group among 5 demonstrations" in err[0]
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["ds"]
+
+
+def test_a_word_espeak_does_not_say_names_the_task(tmp_path, capsys, monkeypatch):
+    """A word of letters that the voice still says nothing for (eSpeak NG returns
+    silence) is refused naming the spec and the task's speech, not ``wave``."""
+    from gavagai.teacher import speech
+
+    real = speech.synthesize
+
+    def silent_for_point(text, *args, **kwargs):
+        wave = real(text, *args, **kwargs)
+        return wave * 0 if text == "point" else wave
+
+    monkeypatch.setattr(speech, "synthesize", silent_for_point)
+    spec = tmp_path / "s.toml"
+    spec.write_text(GOOD)
+    assert main(["run", str(spec), "--out", str(tmp_path / "out"), "--no-video", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert str(spec) in err and "tasks[1].speech" in err and "says nothing for 'point'" in err, err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()

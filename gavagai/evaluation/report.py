@@ -17,6 +17,7 @@ import numpy as np
 
 from gavagai.evaluation.tables import markdown_table
 from gavagai.evaluation.tracking import tracking_markdown
+from gavagai.io import name_part
 
 if TYPE_CHECKING:
     from gavagai.experiment import LearnerEvaluation
@@ -554,8 +555,7 @@ def write_videos(folder: Path, spec, reps, main, progress=None) -> None:
             f"{r.test.id} task {r.test.task} -> group {r.group} "
             f"[{main.learner.group_framings_[r.group]}] {ok}"
         )
-        render_video(
-            r.run, folder / f"{r.test.id}_{r.test.task}.mp4", settings, ghosts=[ghost], title=title
-        )
+        name = f"{r.test.id}_{name_part(r.test.task)}.mp4"
+        render_video(r.run, folder / name, settings, ghosts=[ghost], title=title)
         if progress is not None:
             progress.update(1)

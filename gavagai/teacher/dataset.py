@@ -31,6 +31,7 @@ import soundfile as sf
 from gavagai.errors import InputError
 from gavagai.teacher.demos import Episode, Percept
 from gavagai.teacher.pathfile import validate_path
+from gavagai.teacher.spec import MAX_TASK_NAME
 from gavagai.teacher.speech import SAMPLE_RATE
 
 FORMAT = "gavagai-demonstrations"
@@ -335,10 +336,15 @@ def _record(folder: Path, mpath: Path, rec, i: int, reachable) -> Episode:
             f"{where}.object_contact",
             f"expected true or false, got {rec['object_contact']!r}",
         )
+    task = rec.get("task", "")
+    if not isinstance(task, str) or len(task) > MAX_TASK_NAME or not task.isprintable():
+        raise InputError(
+            mpath, f"{where}.task", f"a task label is 0-{MAX_TASK_NAME} printable characters"
+        )
     ep = Episode(
         id=rec["id"],
         role=rec["role"],
-        task=str(rec.get("task", "")),
+        task=task,
         object=_xy(rec["object"], mpath, f"{where}.object", reachable),
         start=_xy(rec["start"], mpath, f"{where}.start", reachable),
         audio=_read_audio(_member(folder, rec["audio"], mpath, f"{where}.audio", ".wav")),

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gavagai.errors import InputError
 from gavagai.teacher import responses, speech
 from gavagai.teacher.spec import ExperimentSpec, Task
 
@@ -118,7 +119,16 @@ def _episode(
     word = None if task.speech is None else task.speech.to_word()
     # A microphone delivers 16-bit samples: quantise here so that a dataset
     # written as 16-bit PCM and read back is exactly what the learner heard.
-    audio = speech.utterance(word, speaker, rng)
+    try:
+        audio = speech.utterance(word, speaker, rng)
+    except InputError as exc:
+        if exc.field != "wave":
+            raise
+        raise InputError(
+            spec.source,
+            f"tasks[{t_idx}].speech",
+            f"eSpeak NG says nothing for {task.speech.text!r} (voice {task.speech.voice})",
+        ) from None
     audio = (np.round(np.clip(audio, -1, 1) * 32767) / 32767).astype(np.float32)
     gesture = make_gesture(task.gesture, rng) if task.gesture else None
     ep = Episode(

@@ -453,10 +453,17 @@ class _Parser:
         )
 
     def word_length(self, text: str, where: str) -> str:
+        """A word to say: at most :data:`MAX_WORD` printable characters, one of them a
+        letter or digit (eSpeak NG says nothing for "..." or "?", which failed after
+        the teacher had begun)."""
         if len(text) > MAX_WORD:
             raise self.fail(
                 where, f"at most {MAX_WORD} characters (a word or two), got {len(text)}"
             )
+        if not text.isprintable():
+            raise self.fail(where, f"only printable characters, got {text!r:.60}")
+        if not any(c.isalnum() for c in text):
+            raise self.fail(where, f"{text!r} has no letter or digit to say")
         return text
 
     def gesture(self, value: Any, where: str) -> str | None:
@@ -553,6 +560,8 @@ def _tasks(p: _Parser, raw_tasks, defaults: Defaults) -> tuple[list[Task], list[
         tname = p.name(t["name"], f"{w}.name")
         if len(tname) > MAX_TASK_NAME:
             raise p.fail(f"{w}.name", f"at most {MAX_TASK_NAME} characters, got {len(tname)}")
+        if not tname.isprintable():
+            raise p.fail(f"{w}.name", f"only printable characters, got {tname!r:.60}")
         if any(other.name == tname for other in tasks):
             raise p.fail(f"{w}.name", f"duplicate task name {tname!r}")
         tasks.append(_task(p, t, w, tname, defaults))
