@@ -99,6 +99,13 @@ def check_output_folder(
     ``uses`` are the inputs of the command (spec file, dataset folder): the output
     folder may not hold them. Raises :class:`InputError` naming ``field``.
     """
+    if Path(out).is_symlink():  # a dangling link too
+        raise InputError(
+            out,
+            field,
+            "is a symbolic link; name a real folder (the output folder is replaced whole, "
+            "which would replace the link)",
+        )
     target = Path(out).resolve()
     cwd = Path.cwd().resolve()
     if _inside(cwd, target):

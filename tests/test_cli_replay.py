@@ -151,3 +151,13 @@ def test_a_folder_a_text_npz_and_complex_times_are_named(tmp_path, capsys):
         assert main(["replay", str(tmp_path / name)]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and words in err and "Warning" not in err, err
+
+
+def test_an_output_that_is_a_symbolic_link_is_refused(good, tmp_path, capsys):
+    """A dangling link as --video was replaced without --force."""
+    video = tmp_path / "v.mp4"
+    video.symlink_to(tmp_path / "elsewhere.mp4")
+    assert main(["replay", str(good), "--video", str(video)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a symbolic link" in err, err
+    assert video.is_symlink() and not (tmp_path / "elsewhere.mp4").exists()

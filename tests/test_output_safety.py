@@ -176,6 +176,23 @@ def test_out_naming_a_file_is_refused(spec, tmp_path, capsys):
     assert f.read_text() == "x"
 
 
+@pytest.mark.parametrize("dangling", [False, True])
+def test_out_that_is_a_symbolic_link_is_refused(spec, tmp_path, capsys, dangling):
+    """The output folder is replaced whole: through a link, the user's link went
+    (and a dangling one failed with a traceback after the whole run)."""
+    target = tmp_path / ("nowhere/x" if dangling else "big")
+    if not dangling:
+        target.mkdir()
+    link = tmp_path / "out"
+    link.symlink_to(target)
+    assert _run(spec, "--out", link) == 2
+    _refused(capsys, "is a symbolic link")
+    assert link.is_symlink() and (dangling or list(target.iterdir()) == [])
+    sweep = main(["sweep", str(spec), "--seeds", "0", "--workers", "1", "--out", str(link)])
+    assert sweep == 2 and link.is_symlink()
+    _refused(capsys, "is a symbolic link")
+
+
 @pytest.mark.parametrize("name", ["/tmp/evil", "../../evil", "a/b", ".hidden", "..", "a\\b"])
 def test_spec_names_are_plain_names(spec, tmp_path, capsys, name):
     spec.write_text(GOOD.replace('name = "tiny"', f"name = {json.dumps(name)}"))

@@ -46,6 +46,8 @@ def output_file(path: Path | None, flag: str, suffix: str, force: bool) -> None:
         return
     if path.suffix.lower() != suffix:
         raise InputError(path, flag, f"expected a {suffix} file name")
+    if path.is_symlink():  # the atomic write would replace the link, dangling or not
+        raise InputError(path, flag, "is a symbolic link; name a real file")
     if path.is_dir():
         raise InputError(path, flag, "is a folder; expected a file name")
     if path.parent.exists() and not path.parent.is_dir():
