@@ -16,6 +16,7 @@ import contextlib
 import hashlib
 import itertools
 import json
+import math
 import os
 import re
 import tomllib
@@ -84,24 +85,65 @@ def setting_id(setting) -> str:
     return f"{plain}+{digest}"
 
 
+#: The most settings one sweep's ``--set`` grid may name: each is checked (a spec
+#: and a learner built) before any run, and 90 000 took minutes to refuse nothing.
+MAX_SETTINGS = 1000
+
+
 def expand(spec_paths: list[Path], seeds: list[int], sets: list[str]) -> list[Job]:
-    """Every (spec, setting, seed), each setting checked before any run starts."""
+    """Every (spec, setting, seed), each setting checked before any run starts.
+
+    Refused: a key set twice (also as ``learner.X`` and ``learner.NAME.X``, or a spec
+    key and one of its parts), a value given twice for one key, ``spec.seed`` (the
+    seeds are ``--seeds``), more than :data:`MAX_SETTINGS` settings, and two specs
+    whose runs would share a folder (one file named twice, or two specs of one name).
+    """
     axes = [parse_setting(s) for s in sets]
+    _check_axes(axes)
     keys = [k for k, _ in axes]
-    if len(set(keys)) != len(keys):
-        raise InputError(None, "--set", "a key is set twice")
     grid = [
         tuple(zip(keys, vals, strict=True)) for vals in itertools.product(*(v for _, v in axes))
     ]
-    jobs = []
+    jobs, seen = [], {}
     for path in spec_paths:
         text = _read_spec(path)
         for setting in grid:
             spec = job_spec(text, str(path), 0, setting)  # refuses bad spec keys and values
             for name, params in learner_params(spec, setting).items():
                 check_learner_params(name, params, spec.framings)
-            jobs += [Job(str(path), text, spec.name, s, setting) for s in seeds]
+        if spec.name in seen:
+            raise InputError(
+                path,
+                None,
+                f"its spec is named {spec.name!r}, as {seen[spec.name]}'s is: their runs would "
+                "share one folder (a file given twice, or a copied spec: rename one)",
+            )
+        seen[spec.name] = path
+        jobs += [Job(str(path), text, spec.name, s, g) for g in grid for s in seeds]
     return jobs
+
+
+def _check_axes(axes: list[tuple[str, list]]) -> None:
+    """The ``--set`` keys and values before the grid is built (see :func:`expand`)."""
+    keys = [k for k, _ in axes]
+    for i, key in enumerate(keys):
+        for other in keys[:i]:
+            if key == other or key.startswith(other + ".") or other.startswith(key + "."):
+                raise InputError(None, "--set", f"{key}: set twice (also as {other})")
+    for key, values in axes:
+        if key == "spec.seed":
+            raise InputError(None, "--set", "spec.seed: a sweep's seeds are --seeds")
+        for j, v in enumerate(values):
+            if any(_same(v, w) for w in values[:j]):
+                raise InputError(None, "--set", f"{key}: the value {v!r} is given twice")
+    n = math.prod(len(v) for _, v in axes)
+    if n > MAX_SETTINGS:
+        raise InputError(None, "--set", f"{n} settings: more than {MAX_SETTINGS}")
+
+
+def _same(a, b) -> bool:
+    """One value written twice (0.3 and 3e-1), not 1 and true, nor 1 and 1.0."""
+    return type(a) is type(b) and a == b
 
 
 def _read_spec(path: Path) -> str:
@@ -145,6 +187,10 @@ def learner_params(spec, setting) -> dict[str, dict]:
         name, param = (spec.learner, parts[1]) if len(parts) == 2 else (parts[1], parts[2])
         if len(parts) > 3:
             raise InputError(None, "--set", f"{key}: expected learner.PARAM or learner.NAME.PARAM")
+        if param in out.get(name, {}):
+            raise InputError(
+                None, "--set", f"{key}: set twice (learner.{param} is the {name} learner's)"
+            )
         out.setdefault(name, {})[param] = value
     return out
 

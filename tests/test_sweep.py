@@ -55,6 +55,15 @@ def _refused(capsys, needle):
         (["--set", "spec.demos_per_task=1,4"], "demos_per_task"),
         (["--workers", "0"], "--workers"),
         (["--address", "127.0.0.1:1"], "--address"),
+        # one run asked for twice, or a setting that would be ignored
+        (["--set", "learner.max_gap=0.3,0.30,3e-1"], "the value 0.3 is given twice"),
+        (["--set", "learner.max_gap=0.3", "--set", "learner.default.max_gap=0.5"], "set twice"),
+        (["--set", "spec.video={width=64}", "--set", "spec.video.width=32"], "set twice"),
+        (["--set", "spec.seed=5"], "spec.seed: a sweep's seeds are --seeds"),
+        (
+            ["--set", "learner.max_gap=" + ",".join(f"0.{i:04d}1" for i in range(1001))],
+            "1001 settings",
+        ),
     ],
 )
 def test_refused_before_any_run(spec, tmp_path, capsys, argv, needle):
@@ -62,6 +71,18 @@ def test_refused_before_any_run(spec, tmp_path, capsys, argv, needle):
     assert main(["sweep", str(spec), "--seeds", "0", *argv, "--out", str(out)]) == 2
     _refused(capsys, needle)
     assert not out.exists()
+
+
+def test_two_specs_of_one_name_are_refused(spec, tmp_path, capsys):
+    """A copied spec (its name unchanged) or one file twice: their runs would share
+    a folder, and one result was silently lost."""
+    copy = tmp_path / "copy.toml"
+    copy.write_text(spec.read_text().replace("tests_per_task", "tests_per_task", 1))
+    for other in (copy, spec):
+        out = tmp_path / "sw"
+        assert main(["sweep", str(spec), str(other), "--seeds", "0", "--out", str(out)]) == 2
+        _refused(capsys, "their runs would share one folder")
+        assert not out.exists()
 
 
 def test_unknown_spec_is_refused(tmp_path, capsys):
