@@ -430,3 +430,8 @@ def _check_dataset_tasks(spec: ExperimentSpec, episodes: list[Episode], source) 
             )
     if not any(ep.role == "test" for ep in episodes):
         raise InputError(source, "records", "no test episode (role 'test') to reproduce")
+    n_demos = sum(ep.role == "demo" for ep in episodes)
+    if n_demos < 2:
+        raise InputError(
+            source, "records", f"{n_demos} demonstration(s): learning compares at least two"
+        )

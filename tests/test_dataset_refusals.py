@@ -145,6 +145,43 @@ def test_nan_in_perceived_arrays_names_the_file(ds):
     _refused(ds, p, "perceived_hand", "NaN")
 
 
+@pytest.mark.parametrize("t", [[0.0], [0.2, 0.1, 0.0], [0.1, 0.1, 0.1], []])
+def test_perceived_times_must_be_a_sampled_movement(ds, t):
+    """A body record of one sample (or of times that do not increase) was taken
+    as it was, and changed what the learner saw (found by a hostile-user probe)."""
+    p = ds / _demo(ds)["path"]
+    with np.load(p) as z:
+        arrays = dict(z)
+    n = len(t)
+    arrays.update(
+        perceived_t=np.array(t),
+        perceived_hand=np.zeros((n, 2)),
+        perceived_velocity=np.zeros((n, 2)),
+        perceived_object=np.zeros((n, 2)),
+    )
+    np.savez(p, **arrays)
+    _refused(ds, p, "perceived_t", "increasing times")
+
+
+def test_one_demonstration_is_refused_by_run(ds, tmp_path, capsys):
+    """A lesson of one demonstration loads (the studio shows it), but a run needs two
+    to compare: one line, exit 2 (it was a traceback from the grouping)."""
+    from gavagai.cli import main
+
+    records = _manifest(ds)["records"]
+    one = [r for r in records if r["role"] == "demo"][:1] + [
+        r for r in records if r["role"] == "test"
+    ]
+    _edit(ds, lambda m: m.update(records=one))
+    spec = tmp_path / "s.toml"
+    spec.write_text(GOOD)
+    argv = ["run", str(spec), "--dataset", str(ds), "--out", str(tmp_path / "o"), "--no-video"]
+    assert main([*argv, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "learning compares at least two" in err, err
+    assert not (tmp_path / "o").exists()
+
+
 def test_pickled_arrays_are_refused(ds):
     p = ds / _demo(ds)["path"]
     np.savez(p, t=np.array([object()], dtype=object), xy=np.zeros((1, 2)))

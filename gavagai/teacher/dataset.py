@@ -296,6 +296,12 @@ def _read_path(ep: Episode, ppath: Path, reachable) -> None:
                 }
             )
     validate_path(ep.path_t, ep.path_xy, ppath)
+    if ep.perceived is not None:  # what the body did: a sampled movement as well
+        t = ep.perceived.t
+        if len(t) < 2 or not (np.diff(t) > 0).all():
+            raise InputError(
+                ppath, "perceived_t", f"{len(t)} samples: expected 2 or more at increasing times"
+            )
     bad = np.flatnonzero(~reachable(ep.path_xy))
     if len(bad):
         x, y = ep.path_xy[bad[0]]
