@@ -167,6 +167,9 @@ def test_generate_command_draws_scale_studies_and_refuses_past_the_cap(capsys):
     assert random_spec_toml(4, tasks=3, demos_per_task=(4, 12)) == random_spec_toml(4, tasks=3)
     assert main(["generate", "--seed", "0", "--demos", str(MAX_DEMOS + 1)]) == 2
     assert "--demos" in capsys.readouterr().err
+    # One task alone forms no group: run would refuse it after the teacher's work.
+    assert main(["generate", "--seed", "0", "--tasks", "1"]) == 2
+    assert "--tasks" in capsys.readouterr().err
     # A size no draw of the seed fits is a refusal in one line, not a traceback.
     assert main(["generate", "--seed", "0", "--tasks", "10", "--demos", "100"]) == 2
     err = capsys.readouterr().err

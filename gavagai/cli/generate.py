@@ -42,11 +42,11 @@ def _count_range(text: str, flag: str, lo_bound: int, hi_bound: int) -> tuple[in
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from gavagai.teacher.generate import MAX_DEMOS, NoValidSpec, random_spec_toml
+    from gavagai.teacher.generate import MAX_DEMOS, MIN_TASKS, NoValidSpec, random_spec_toml
 
     if args.seed < 0:
         raise InputError(None, "--seed", f"expected an integer >= 0, got {args.seed}")
-    tasks = _count_range(args.tasks, "--tasks", 1, 10)
+    tasks = _count_range(args.tasks, "--tasks", MIN_TASKS, 10)
     demos = _count_range(args.demos, "--demos", 2, MAX_DEMOS)
     try:
         text = random_spec_toml(args.seed, tasks=tasks, demos_per_task=demos)

@@ -213,6 +213,12 @@ def _draw_task(draw: _Draw, i: int, defaults: dict, used: dict) -> dict:
     raise _Retry(f"task {i + 1}: no draw fits")
 
 
+#: The fewest tasks a random experiment has: the default learner groups
+#: demonstrations more alike than the rest, so one task alone forms no group ("found
+#: no group", after the whole teacher's work), as `gavagai run` says of such a spec.
+MIN_TASKS = 2
+
+
 def _parse_range(value, name: str, lo: int, hi: int) -> tuple[int, int]:
     a, b = (value, value) if isinstance(value, int) else tuple(value)
     if not (isinstance(a, int) and isinstance(b, int) and lo <= a <= b <= hi):
@@ -224,7 +230,7 @@ def random_spec_dict(seed: int, *, tasks=(3, 10), demos_per_task=(4, 12)) -> dic
     """The tables of a random spec (see :func:`random_spec`), before TOML."""
     from gavagai.teacher.lasa import lasa_shapes
 
-    t_lo, t_hi = _parse_range(tasks, "tasks", 1, 10)
+    t_lo, t_hi = _parse_range(tasks, "tasks", MIN_TASKS, 10)
     d_lo, d_hi = _parse_range(demos_per_task, "demos_per_task", 2, MAX_DEMOS)
     draw = _Draw(seed)
     last = ""
@@ -269,7 +275,7 @@ def _draw_spec(draw: _Draw, seed: int, tasks, demos, shapes) -> dict:
 def random_spec_toml(seed: int, *, tasks=(3, 10), demos_per_task=(4, 12)) -> str:
     """The TOML text of :func:`random_spec` (what ``gavagai generate`` prints)."""
     ranges = {
-        "tasks": _parse_range(tasks, "tasks", 1, 10),
+        "tasks": _parse_range(tasks, "tasks", MIN_TASKS, 10),
         "demos_per_task": _parse_range(demos_per_task, "demos_per_task", 2, MAX_DEMOS),
     }
     return to_toml(random_spec_dict(seed, **ranges), header=_header(seed, ranges))
