@@ -65,7 +65,26 @@ def parse_setting(text: str) -> tuple[str, list]:
         raise InputError(
             None, "--set", f"expected KEY=V1,V2 with KEY learner.X or spec.X: {text!r}"
         )
-    return key, [_toml_value(v.strip()) for v in values.split(",")]
+    return key, [_toml_value(v.strip()) for v in _split_values(values)]
+
+
+def _split_values(text: str) -> list[str]:
+    """``text`` split at the commas outside brackets, braces and quotes, so that a
+    list or table is one value (``spec.video={width=64,height=64}``)."""
+    parts, depth, quote, start = [], 0, None, 0
+    for i, c in enumerate(text):
+        if quote:
+            quote = None if c == quote else quote
+        elif c in "\"'":
+            quote = c
+        elif c in "[{":
+            depth += 1
+        elif c in "]}":
+            depth -= 1
+        elif c == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    return [*parts, text[start:]]
 
 
 def _toml_value(text: str):
@@ -174,7 +193,24 @@ def job_spec(text: str, source: str, seed: int, setting):
                 if not isinstance(node, dict):
                     raise InputError(None, "--set", f"{key}: {p} is not a table in the spec")
             node[leaf] = value
-    return dataclasses.replace(parse_spec(data, source), seed=seed)
+    try:
+        spec = parse_spec(data, source)
+    except InputError as exc:
+        raise _blame_setting(exc, setting) from None
+    return dataclasses.replace(spec, seed=seed)
+
+
+def _blame_setting(exc: InputError, setting) -> InputError:
+    """The loader's refusal of a field that a ``spec.*`` setting wrote names that
+    setting, not the spec file (``--set spec.bogus=1`` is the user's, not the file's)."""
+    field = exc.field or ""
+    for key, _ in setting:
+        path = key.removeprefix("spec.")
+        if key.startswith("spec.") and (
+            field == path or field.startswith((path + ".", path + "["))
+        ):
+            return InputError(None, "--set", f"spec.{field}: {exc.problem}")
+    return exc
 
 
 def learner_params(spec, setting) -> dict[str, dict]:
