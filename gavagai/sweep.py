@@ -167,7 +167,7 @@ def _same(a, b) -> bool:
 
 def _read_spec(path: Path) -> str:
     try:
-        return Path(path).read_bytes().decode("utf-8")
+        return Path(path).read_bytes().removeprefix(b"\xef\xbb\xbf").decode("utf-8")
     except FileNotFoundError:
         raise InputError(path, None, "no such spec file") from None
     except (OSError, UnicodeDecodeError) as exc:

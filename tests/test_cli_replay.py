@@ -61,6 +61,7 @@ def test_replay_writes_report_and_video(good, tmp_path, capsys):
         ([[0, 0, -1.4], [1, "abc", -1.3]], "t,x,y", "line 3 (x)"),
         ([[0, 0, -1.4], [1e300, 0, -1.3]], "t,x,y", "t: the path lasts 1e+300 s"),
         ([[0, 0, -1.4], [300.5, 0, -1.3]], "t,x,y", "at most 300 s"),
+        ([[0, 0, -1.4], [1, 0, -1.3, 7]], "t,x,y", "line 3: 4 fields; the header names 3"),
     ],
 )
 def test_bad_path_exit_2_names_file_and_field(tmp_path, capsys, rows, header, field):
@@ -161,3 +162,10 @@ def test_an_output_that_is_a_symbolic_link_is_refused(good, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "is a symbolic link" in err, err
     assert video.is_symlink() and not (tmp_path / "elsewhere.mp4").exists()
+
+
+def test_a_byte_order_mark_is_read_past(good, tmp_path, capsys):
+    """Spreadsheets and Notepad begin UTF-8 files with a byte-order mark."""
+    marked = tmp_path / "marked.csv"
+    marked.write_bytes(b"\xef\xbb\xbf" + good.read_bytes())
+    assert main(["replay", str(marked), "--report", str(tmp_path / "r.json")]) == 0

@@ -49,6 +49,7 @@ framing = "robot"
         ('speech = "flower"', 'speech = "..."', "tasks[0].speech"),
         ('speech = "point"', 'speech = { text = "?", voice = "es" }', "tasks[1].speech.text"),
         ("radius = 0.5", "radius = 1e308", "tasks[0].response.radius"),
+        ("seed = 3", "seed = 99999999999999999999", "seed"),
     ],
 )
 def test_malformed_spec_exit_2(tmp_path, capsys, old, new, field):

@@ -381,3 +381,11 @@ def test_ring_region_parses_samples_inside_and_reports_bad_values(tmp_path):
     bad.write_text(text.replace("radius = [2.0, 2.6]", "radius = [2.6, 2.0]"))
     with pytest.raises(InputError, match=r"tasks\[6\]\.start\.radius"):
         load_spec(bad)
+
+
+def test_a_byte_order_mark_is_read_past(tmp_path):
+    """Notepad begins UTF-8 files with a byte-order mark, which TOML calls an invalid
+    statement: the spec reads as without it."""
+    marked = tmp_path / "marked.toml"
+    marked.write_bytes(b"\xef\xbb\xbf" + EXP1.read_bytes())
+    assert load_spec(marked).tasks == load_spec(EXP1).tasks

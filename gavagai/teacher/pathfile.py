@@ -108,7 +108,7 @@ def _load_npz(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 def _load_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8-sig")  # the byte-order mark spreadsheets write
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(path, None, f"cannot read ({exc})") from exc
     rows = [
@@ -127,6 +127,10 @@ def _load_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     data = np.empty((len(rows) - 1, 3))
     for j, (lineno, line) in enumerate(rows[1:]):
         fields = next(csv.reader([line]))
+        if len(fields) > len(header):  # a stray comma shifts nothing silently
+            raise InputError(
+                path, f"line {lineno}", f"{len(fields)} fields; the header names {len(header)}"
+            )
         for k, name in enumerate(("t", "x", "y")):
             try:
                 data[j, k] = float(fields[cols[name]])

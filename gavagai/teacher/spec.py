@@ -366,11 +366,13 @@ class _Parser:
             raise self.fail(where, f"must be <= {hi}, got {value!r}")
         return x
 
-    def integer(self, value: Any, where: str, *, lo=None) -> int:
+    def integer(self, value: Any, where: str, *, lo=None, hi=None) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(where, f"expected an integer, got {_show(value)}")
         if lo is not None and value < lo:
             raise self.fail(where, f"must be >= {lo}, got {value}")
+        if hi is not None and value > hi:
+            raise self.fail(where, f"must be <= {hi}, got {value:.3g}")
         return value
 
     def positive(self, value: Any, where: str) -> float:
@@ -609,7 +611,8 @@ def parse_spec(data: dict, source: str | PathLike | None = None) -> ExperimentSp
 
     name = p.file_name(data["name"], "name")
     description = p.string(data.get("description", ""), "description")
-    seed = p.integer(data.get("seed", 0), "seed", lo=0)
+    # TOML's integers are 64-bit (Python's tomllib reads more), as --seed takes.
+    seed = p.integer(data.get("seed", 0), "seed", lo=0, hi=2**63 - 1)
     demos = p.integer(data.get("demos_per_task", 4), "demos_per_task", lo=2)
     tests = p.integer(data.get("tests_per_task", 4), "tests_per_task", lo=0)
     from gavagai.learning.presets import LEARNERS  # the one registry of learners
@@ -697,7 +700,9 @@ def load_spec(path: str | PathLike) -> ExperimentSpec:
     """
     try:
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+            raw = fh.read()
+        # The byte-order mark Notepad writes is no TOML ("Invalid statement").
+        data = tomllib.loads(raw.removeprefix(b"\xef\xbb\xbf").decode("utf-8"))
     except OSError as exc:
         raise InputError(path, None, f"cannot read the spec: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
