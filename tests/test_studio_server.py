@@ -8,6 +8,7 @@ the dataset loader reads whole, with no file that no record names.
 from __future__ import annotations
 
 import asyncio
+import http.client
 import io
 import json
 import subprocess
@@ -138,14 +139,14 @@ def _bad_demos() -> list[tuple[dict | bytes, int, str]]:
     ]
 
 
-def declared(server, path: str, n: int) -> tuple[int, dict]:
+def declared(server, path: str, n: int, ctype: str = "application/json") -> tuple[int, dict]:
     """A request whose headers announce ``n`` bytes: refused before the body is read."""
     import http.client
 
     conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=30)
     conn.putrequest("POST", path)
     conn.putheader("Content-Length", str(n))
-    conn.putheader("Content-Type", "application/json")
+    conn.putheader("Content-Type", ctype)
     conn.endheaders()
     r = conn.getresponse()
     out = r.status, json.loads(r.read())
@@ -181,8 +182,10 @@ def test_bad_uploads_are_refused(server):
     for data, status, words in cases:
         code, answer = server.request("POST", "/api/recordings", data, "audio/wav")
         assert (code, words in answer.get("error", "")) == (status, True), (answer, words)
-    code, answer = declared(server, "/api/recordings", 1_500_000)
+    code, answer = declared(server, "/api/recordings", 1_500_000, "audio/wav")
     assert code == 413 and "at most 1000000" in answer["error"]
+    code, answer = server.request("POST", "/api/recordings", wav(1.0), "text/plain")
+    assert code == 415 and answer["field"] == "Content-Type", answer
     code, answer = server.request("POST", "/api/recordings", wav(1.0, channels=2), "audio/wav")
     assert code == 200 and answer["duration_s"] == 1.0 and answer["sample_rate"] == 48_000
     assert lesson_files(server.folder) == set()  # an upload alone is not stored
@@ -210,7 +213,9 @@ def test_every_other_endpoint_refuses_malformed_requests(server):
     assert server.request("DELETE", "/api/demos/d000")[0] == 404
     code, answer = post("/api/tests", {"object": OBJECT, "start": START})
     assert code == 422 and "press Learn first" in answer["error"]
-    code, job = post("/api/learn", None)
+    code, answer = post("/api/learn", None)  # undeclared: another origin's form
+    assert code == 415 and answer["field"] == "Content-Type", answer
+    code, job = post("/api/learn", {})
     assert code == 202
     while job["state"] in ("queued", "running"):
         time.sleep(0.1)
@@ -292,7 +297,7 @@ def test_a_killed_server_leaves_no_half_written_demonstration(tmp_path):
                     answers.append(
                         server.request("POST", "/api/demos", path_body(t, xy, start=start))[0]
                     )
-                except OSError:
+                except (OSError, http.client.HTTPException):  # killed mid-answer
                     return
 
         worker = threading.Thread(target=teach, daemon=True)

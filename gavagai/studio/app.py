@@ -39,10 +39,22 @@ class RequestTooLarge(Exception):
 
 
 class NotJSON(Exception):
-    """A body not declared as JSON: refused unread, so that a page of another origin
-    cannot post a form (text/plain needs no CORS preflight) to a local studio."""
+    """A request not declared as the endpoint's type: refused unread. A page of
+    another origin can post a form (text/plain, url-encoded, multipart) to a local
+    studio without a CORS preflight; any other type needs one, which the studio
+    never grants. So every POST names its type: JSON, or audio for a recording."""
 
     field = "Content-Type"
+
+
+def _require_type(request: Request, wanted: str) -> None:
+    """Raise :class:`NotJSON` unless the request's media type is ``wanted`` (or, for
+    ``"audio/"``, any audio type)."""
+    media = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if not (media == wanted or (wanted.endswith("/") and media.startswith(wanted))):
+        raise NotJSON(
+            f"expected {wanted}{'*' if wanted.endswith('/') else ''}, got {media or 'none'}"
+        )
 
 
 def _error(exc: Exception, status: int = 422) -> JSONResponse:
@@ -64,9 +76,7 @@ async def _body(request: Request, cap: int) -> bytes:
 
 
 async def _json(request: Request):
-    media = request.headers.get("content-type", "").split(";")[0].strip().lower()
-    if media != "application/json":
-        raise NotJSON(f"expected application/json, got {media or 'none'}")
+    _require_type(request, "application/json")
     data = await _body(request, teach.LIMITS["max_request_bytes"])
     try:
         return json.loads(data.decode("utf-8"))
@@ -325,7 +335,10 @@ async def speak(request: Request) -> Response:
 
 async def recordings(request: Request) -> Response:
     try:
+        _require_type(request, "audio/")
         data = await _body(request, teach.LIMITS["max_upload_bytes"])
+    except NotJSON as exc:
+        return _error(exc, 415)
     except RequestTooLarge as exc:
         return _error(exc, 413)
     return await _guarded(_studio(request).recordings.add, data)
@@ -343,6 +356,10 @@ async def delete_demo(request: Request) -> Response:
 
 
 async def learn(request: Request) -> Response:
+    try:  # no body to read: the type alone keeps another origin's form out
+        _require_type(request, "application/json")
+    except NotJSON as exc:
+        return _error(exc, 415)
     return JSONResponse(_studio(request).start_learn(), status_code=202)
 
 

@@ -23,6 +23,7 @@ from gavagai.errors import InputError
 from gavagai.teacher import speech
 from gavagai.teacher.demos import Episode, Percept
 from gavagai.teacher.pathfile import json_numbers
+from gavagai.teacher.spec import plain_text
 
 #: Caps on what one request may hold (docs/studio.md says why each).
 LIMITS = {
@@ -217,7 +218,7 @@ def word_text(value, field: str) -> str:
     n = LIMITS["max_word_chars"]
     if not isinstance(value, str) or not value.strip() or len(value) > n:
         raise InputError(None, field, f"type a word of 1-{n} characters")
-    if not value.isprintable():
+    if not plain_text(value):
         raise InputError(None, field, f"only printable characters, got {value!r:.60}")
     return value.strip()
 
@@ -279,7 +280,7 @@ def parse_context(body, recordings: Recordings, physics, extra: tuple[str, ...] 
     given = body.get("label")
     if given is not None and not (isinstance(given, str) and not given.strip()):
         n = LIMITS["max_label_chars"]
-        if not isinstance(given, str) or len(given) > n or not given.isprintable():
+        if not isinstance(given, str) or len(given) > n or not plain_text(given):
             raise InputError(None, "label", f"a task label is 1-{n} printable characters")
         label = given.strip()
     contact = body.get("contact", False)

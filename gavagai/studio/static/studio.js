@@ -517,7 +517,7 @@ async function followLearn(job) {
   $("learn-status").textContent = "starting";
   status("Learning from the lesson's demonstrations...");
   try {
-    if (!job) job = (await api("POST", "/api/learn")).job;
+    if (!job) job = (await api("POST", "/api/learn", {})).job;
     await pollJob(job, $("learn-progress"), $("learn-status"));
     await refresh();
     $("learn-status").textContent = "learned";
