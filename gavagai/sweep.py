@@ -69,10 +69,28 @@ def parse_setting(text: str) -> tuple[str, list]:
 
 
 def _split_values(text: str) -> list[str]:
-    """``text`` split at the commas outside brackets, braces and quotes, so that a
-    list or table is one value (``spec.video={width=64,height=64}``)."""
-    parts, depth, quote, start = [], 0, None, 0
-    for i, c in enumerate(text):
+    """``text`` split at its commas, except inside a value that begins as a TOML
+    list, table or string (``spec.video={width=64,height=64}`` is one value; an
+    apostrophe inside a bare word, as in ``l'eau,d'accord``, quotes nothing)."""
+    parts, i, n = [], 0, len(text)
+    while True:
+        j = i
+        while j < n and text[j].isspace():
+            j += 1
+        if j < n and text[j] in "[{\"'":
+            j = _end_of_value(text, j)
+        k = text.find(",", j)
+        if k < 0:
+            return [*parts, text[i:]]
+        parts.append(text[i:k])
+        i = k + 1
+
+
+def _end_of_value(text: str, j: int) -> int:
+    """Where the list, table or string that begins at ``text[j]`` ends (or the end)."""
+    depth, quote = 0, None
+    for m in range(j, len(text)):
+        c = text[m]
         if quote:
             quote = None if c == quote else quote
         elif c in "\"'":
@@ -81,10 +99,9 @@ def _split_values(text: str) -> list[str]:
             depth += 1
         elif c in "]}":
             depth -= 1
-        elif c == "," and depth == 0:
-            parts.append(text[start:i])
-            start = i + 1
-    return [*parts, text[start:]]
+        if not quote and depth <= 0:
+            return m + 1
+    return len(text)
 
 
 def _toml_value(text: str):
@@ -130,15 +147,16 @@ def expand(spec_paths: list[Path], seeds: list[int], sets: list[str]) -> list[Jo
             spec = job_spec(text, str(path), 0, setting)  # refuses bad spec keys and values
             for name, params in learner_params(spec, setting).items():
                 check_learner_params(name, params, spec.framings)
-        if spec.name in seen:
-            raise InputError(
-                path,
-                None,
-                f"its spec is named {spec.name!r}, as {seen[spec.name]}'s is: their runs would "
-                "share one folder (a file given twice, or a copied spec: rename one)",
-            )
-        seen[spec.name] = path
-        jobs += [Job(str(path), text, spec.name, s, g) for g in grid for s in seeds]
+            key = Job(str(path), text, spec.name, 0, setting).key
+            if key in seen:
+                raise InputError(
+                    path,
+                    None,
+                    f"its spec is named {spec.name!r}, as {seen[key]}'s is: their runs would "
+                    "share one folder (a file given twice, or a copied spec: rename one)",
+                )
+            seen[key] = path
+            jobs += [Job(str(path), text, spec.name, s, setting) for s in seeds]
     return jobs
 
 
@@ -161,7 +179,9 @@ def _check_axes(axes: list[tuple[str, list]]) -> None:
 
 
 def _same(a, b) -> bool:
-    """One value written twice (0.3 and 3e-1), not 1 and true, nor 1 and 1.0."""
+    """One value written twice (0.3 and 3e-1, 1 and 1.0: one run), but 1 is not true."""
+    if isinstance(a, int | float) and isinstance(b, int | float) and bool not in (type(a), type(b)):
+        return a == b
     return type(a) is type(b) and a == b
 
 

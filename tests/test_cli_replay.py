@@ -164,6 +164,13 @@ def test_an_output_that_is_a_symbolic_link_is_refused(good, tmp_path, capsys):
     assert video.is_symlink() and not (tmp_path / "elsewhere.mp4").exists()
 
 
+def test_the_empty_columns_a_spreadsheet_adds_are_read_past(good, tmp_path):
+    lines = good.read_text().splitlines()  # rows "t,x,y," under the header "t,x,y"
+    trailing = tmp_path / "t.csv"
+    trailing.write_text("\n".join([lines[0]] + [line + ", " for line in lines[1:]]) + "\n")
+    assert main(["replay", str(trailing), "--report", str(tmp_path / "r.json")]) == 0
+
+
 def test_a_byte_order_mark_is_read_past(good, tmp_path, capsys):
     """Spreadsheets and Notepad begin UTF-8 files with a byte-order mark."""
     marked = tmp_path / "marked.csv"

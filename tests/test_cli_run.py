@@ -50,6 +50,7 @@ framing = "robot"
         ('speech = "point"', 'speech = { text = "?", voice = "es" }', "tasks[1].speech.text"),
         ("radius = 0.5", "radius = 1e308", "tasks[0].response.radius"),
         ("seed = 3", "seed = 99999999999999999999", "seed"),
+        ("seed = 3", "seed = 1" + "0" * 400, "seed"),  # past a float: was an OverflowError
     ],
 )
 def test_malformed_spec_exit_2(tmp_path, capsys, old, new, field):

@@ -239,9 +239,11 @@ def test_reproductions_title_colours_mark_success(tmp_path, demo_data, monkeypat
     # the labels out, and the panels shrank), the figure at least as wide as the
     # title and the legend
     w_in = fig.get_size_inches()[0]
-    cells = [ax.get_position(original=True) for ax in fig.axes[:6]]  # then the colour bar
-    assert [c.width * w_in for c in cells] == pytest.approx([F._PANEL_IN] * 6, abs=1e-6)
-    assert cells[0].x0 * w_in > 0.9  # the row labels' margin ("task a", two lines)
+    panels = [ax.get_position() for ax in fig.axes[:6]]  # as drawn; then the colour bar
+    assert [p.width * w_in for p in panels] == pytest.approx([F._PANEL_IN] * 6, rel=1e-3)
+    cells = [ax.get_position(original=True) for ax in fig.axes[:6]]
+    assert [p.height for p in panels] == pytest.approx([c.height for c in cells], rel=1e-3)
+    assert panels[0].x0 * w_in > 0.9  # the row labels' margin ("task a", two lines)
     assert w_in >= F._TEXT_WIDTH_IN and good.shape[1] == pytest.approx(w_in * 100, abs=2)
     assert good.shape[0] > good.shape[1]
 

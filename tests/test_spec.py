@@ -389,3 +389,14 @@ def test_a_byte_order_mark_is_read_past(tmp_path):
     marked = tmp_path / "marked.toml"
     marked.write_bytes(b"\xef\xbb\xbf" + EXP1.read_bytes())
     assert load_spec(marked).tasks == load_spec(EXP1).tasks
+
+
+@pytest.mark.parametrize(
+    "text", ["می\u200cخواهم", "bonjour\xa0toi", "Donau\xaddampf", "don't", "猫", "well-done"]
+)
+def test_words_and_names_of_other_scripts_are_text(text):
+    """Zero-width joiners (Persian), no-break spaces and soft hyphens are spelling;
+    controls and bidirectional overrides are not (``str.isprintable`` refused both)."""
+    assert spec_mod.plain_text(text)
+    for bad in ("a\u202eb", "a\x00b", "a\nb", "a\u2028b"):
+        assert not spec_mod.plain_text(bad)

@@ -58,6 +58,7 @@ def _refused(capsys, needle):
         (["--address", "127.0.0.1:1"], "--address"),
         # one run asked for twice, or a setting that would be ignored
         (["--set", "learner.max_gap=0.3,0.30,3e-1"], "the value 0.3 is given twice"),
+        (["--set", "learner.max_gap=1,1.0"], "given twice"),
         (["--set", "learner.max_gap=0.3", "--set", "learner.default.max_gap=0.5"], "set twice"),
         (["--set", "spec.video={width=64}", "--set", "spec.video.width=32"], "set twice"),
         (["--set", "spec.seed=5"], "spec.seed: a sweep's seeds are --seeds"),
@@ -78,7 +79,7 @@ def test_two_specs_of_one_name_are_refused(spec, tmp_path, capsys):
     """A copied spec (its name unchanged) or one file twice: their runs would share
     a folder, and one result was silently lost."""
     copy = tmp_path / "copy.toml"
-    copy.write_text(spec.read_text().replace("tests_per_task", "tests_per_task", 1))
+    copy.write_text(spec.read_text())
     for other in (copy, spec):
         out = tmp_path / "sw"
         assert main(["sweep", str(spec), str(other), "--seeds", "0", "--out", str(out)]) == 2
@@ -245,3 +246,31 @@ def test_a_sigterm_after_ray_has_shut_down_still_raises_ours():
         [sys.executable, "-c", _AFTER_SHUTDOWN], cwd=root, capture_output=True, timeout=300
     )
     assert proc.returncode == 0, (proc.returncode, proc.stderr.decode()[-2000:])
+
+
+def test_set_values_split_at_commas_outside_lists_tables_and_strings():
+    from gavagai.sweep import parse_setting
+
+    assert parse_setting("spec.video={width=64,height=64}") == (
+        "spec.video",
+        [{"width": 64, "height": 64}],
+    )
+    assert parse_setting("spec.x=[1,[2,3]], 4") == ("spec.x", [[1, [2, 3]], 4])
+    assert parse_setting('spec.s="a,b",c') == ("spec.s", ["a,b", "c"])
+    # an apostrophe inside a bare word quotes nothing (two words, not one)
+    assert parse_setting("spec.defaults.speech=l'eau,d'accord") == (
+        "spec.defaults.speech",
+        ["l'eau", "d'accord"],
+    )
+
+
+def test_each_setting_runs_under_its_own_spec_name(spec, tmp_path):
+    """--set spec.name names each setting's runs (every job once had the last name);
+    a byte-order mark before the spec is read past."""
+    from gavagai.sweep import expand
+
+    marked = tmp_path / "marked.toml"
+    marked.write_bytes(b"\xef\xbb\xbf" + spec.read_bytes())
+    jobs = expand([marked], [0], ["spec.name=one,two"])
+    assert [j.key.split("/")[0] for j in jobs] == ["one", "two"]
+    assert [j.spec_name for j in expand([marked], [0], [])] == ["tiny"]

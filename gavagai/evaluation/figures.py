@@ -957,7 +957,7 @@ def reproductions(
     xlim, ylim = _runs_window(parsed)
     aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
     panel_w = _PANEL_IN
-    panel_h = float(np.clip(panel_w * aspect, 1.2, 3.5)) + 0.3
+    panel_h = float(np.clip(panel_w * aspect, 1.2, 3.5))  # the window's shape
     time_norm = Normalize(0.0, 1.0)
     time_cmap = mpl.colormaps["viridis"]
 
@@ -969,17 +969,20 @@ def reproductions(
         left = 0.55 + 0.075 * chars + 0.17 * (lines - 1)
         # At least as wide as the title and the legend under the panels (one test a
         # task left them cut at both edges); the panels keep their size, centred.
-        gap_w, right = 0.35, 1.0
+        # Cells of exactly the panel's size, so that the equal aspect shrinks none
+        # (the height once left out the margins and gaps, and narrowed the panels).
+        (gap_w, gap_h), (right, top, bottom) = (0.35, 0.55), (1.0, 0.9, 0.85)
         natural = left + panel_w * n_cols + gap_w * (n_cols - 1) + right
-        width, height = max(natural, _TEXT_WIDTH_IN), panel_h * n_rows + 1.45
+        width = max(natural, _TEXT_WIDTH_IN)
+        height = top + bottom + panel_h * n_rows + gap_h * (n_rows - 1)
         pad = (width - natural) / 2
         fig = _grid_figure(
             width,
             height,
             n_rows,
             n_cols,
-            margins=(left + pad, right + pad, 0.9, 0.85),
-            gaps=(gap_w, 0.55),
+            margins=(left + pad, right + pad, top, bottom),
+            gaps=(gap_w, gap_h),
         )
         axes = np.array(
             [

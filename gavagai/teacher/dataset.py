@@ -31,7 +31,7 @@ import soundfile as sf
 from gavagai.errors import InputError
 from gavagai.teacher.demos import Episode, Percept
 from gavagai.teacher.pathfile import validate_path
-from gavagai.teacher.spec import MAX_TASK_NAME
+from gavagai.teacher.spec import MAX_TASK_NAME, plain_text
 from gavagai.teacher.speech import SAMPLE_RATE
 
 FORMAT = "gavagai-demonstrations"
@@ -343,9 +343,11 @@ def _record(folder: Path, mpath: Path, rec, i: int, reachable) -> Episode:
             f"expected true or false, got {rec['object_contact']!r}",
         )
     task = rec.get("task", "")
-    if not isinstance(task, str) or len(task) > MAX_TASK_NAME or not task.isprintable():
+    if not isinstance(task, str) or len(task) > MAX_TASK_NAME or not plain_text(task):
         raise InputError(
-            mpath, f"{where}.task", f"a task label is 0-{MAX_TASK_NAME} printable characters"
+            mpath,
+            f"{where}.task",
+            f"a task label is text of 0-{MAX_TASK_NAME} printable characters, got {task!r:.60}",
         )
     ep = Episode(
         id=rec["id"],

@@ -124,9 +124,11 @@ def _episode(
     except InputError as exc:
         if exc.field != "wave":
             raise
+        # A task without a word of its own says the defaults' (the same object).
+        own = task.speech is not spec.defaults.speech
         raise InputError(
             spec.source,
-            f"tasks[{t_idx}].speech",
+            f"tasks[{t_idx}].speech" if own else "defaults.speech",
             f"eSpeak NG says nothing for {task.speech.text!r} (voice {task.speech.voice})",
         ) from None
     audio = (np.round(np.clip(audio, -1, 1) * 32767) / 32767).astype(np.float32)

@@ -127,7 +127,8 @@ def _load_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     data = np.empty((len(rows) - 1, 3))
     for j, (lineno, line) in enumerate(rows[1:]):
         fields = next(csv.reader([line]))
-        if len(fields) > len(header):  # a stray comma shifts nothing silently
+        # A stray value is refused; the empty columns a spreadsheet's export adds are not.
+        if len(fields) > len(header) and any(f.strip() for f in fields[len(header) :]):
             raise InputError(
                 path, f"line {lineno}", f"{len(fields)} fields; the header names {len(header)}"
             )

@@ -298,6 +298,24 @@ MAX_TASK_NAME = 40
 #: said "reaches (nan, nan)").
 MAX_LENGTH = 1e100
 MAX_WORD = 40
+
+#: Bidirectional controls: they reorder what a report shows (``"a\u202eb"``).
+_BIDI = frozenset("\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069")
+
+
+def plain_text(text: str) -> bool:
+    """Whether a name or word shows as written in a report: no control characters
+    (a NUL, a bell, a line break), no line or paragraph separators and no
+    bidirectional controls. Zero-width joiners and non-joiners (Persian and
+    Indic spelling, emoji), no-break spaces and soft hyphens are text
+    (``str.isprintable`` refused them)."""
+    import unicodedata
+
+    return not any(
+        c in _BIDI or unicodedata.category(c) in ("Cc", "Zl", "Zp", "Cs", "Co", "Cn") for c in text
+    )
+
+
 _TASK_KEYS = {"name", "speech", "gesture", "object", "start", "response", "framing"}
 
 
@@ -371,8 +389,8 @@ class _Parser:
             raise self.fail(where, f"expected an integer, got {_show(value)}")
         if lo is not None and value < lo:
             raise self.fail(where, f"must be >= {lo}, got {value}")
-        if hi is not None and value > hi:
-            raise self.fail(where, f"must be <= {hi}, got {value:.3g}")
+        if hi is not None and value > hi:  # no float: tomllib reads integers of any size
+            raise self.fail(where, f"must be <= {hi}, got a number of {len(str(value))} digits")
         return value
 
     def positive(self, value: Any, where: str) -> float:
@@ -462,7 +480,7 @@ class _Parser:
             raise self.fail(
                 where, f"at most {MAX_WORD} characters (a word or two), got {len(text)}"
             )
-        if not text.isprintable():
+        if not plain_text(text):
             raise self.fail(where, f"only printable characters, got {text!r:.60}")
         if not any(c.isalnum() for c in text):
             raise self.fail(where, f"{text!r} has no letter or digit to say")
@@ -562,7 +580,7 @@ def _tasks(p: _Parser, raw_tasks, defaults: Defaults) -> tuple[list[Task], list[
         tname = p.name(t["name"], f"{w}.name")
         if len(tname) > MAX_TASK_NAME:
             raise p.fail(f"{w}.name", f"at most {MAX_TASK_NAME} characters, got {len(tname)}")
-        if not tname.isprintable():
+        if not plain_text(tname):
             raise p.fail(f"{w}.name", f"only printable characters, got {tname!r:.60}")
         if any(other.name == tname for other in tasks):
             raise p.fail(f"{w}.name", f"duplicate task name {tname!r}")
