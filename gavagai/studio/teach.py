@@ -23,7 +23,7 @@ from gavagai.errors import InputError
 from gavagai.teacher import speech
 from gavagai.teacher.demos import Episode, Percept
 from gavagai.teacher.pathfile import json_numbers
-from gavagai.teacher.spec import plain_text
+from gavagai.teacher.spec import MAX_TASK_NAME, MAX_WORD, plain_text
 
 #: Caps on what one request may hold (docs/studio.md says why each).
 LIMITS = {
@@ -37,8 +37,8 @@ LIMITS = {
     "min_rate_hz": 50.0,  # the pointer is sampled at least this often
     "max_gap_s": 0.25,
     "max_gesture_points": 4000,
-    "max_word_chars": 40,
-    "max_label_chars": 40,
+    "max_word_chars": MAX_WORD,  # as a spec's words and task names
+    "max_label_chars": MAX_TASK_NAME,
     "start_tolerance": 0.05,  # units between the path's first point and the hand start
     "max_tracking_error": 0.25,  # units: a replay the arm cannot follow is refused
     "still": 0.02,  # units (1 mm, about 2 pixels of the page): closer is no movement
