@@ -566,5 +566,9 @@ def test_a_closed_lesson_opens_in_another_process(tmp_path):
 
     held = other()
     assert held.returncode != 0 and "is open in another gavagai studio" in held.stderr
+    second = Lesson(folder)  # the same process may open it again
     lesson.close()
+    lesson.close()  # twice is once
+    assert "is open in another gavagai studio" in other().stderr  # the second still holds it
+    second.close()
     assert other().returncode == 0

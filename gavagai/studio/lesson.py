@@ -45,13 +45,14 @@ _ID = re.compile(r"([dt])(\d{3,6})")
 
 #: The file in a lesson folder whose lock says a server has it open.
 LOCK_FILE = ".lesson.lock"
-_HELD: dict[Path, int] = {}  # folder -> this process's locked descriptor
+_HELD: dict[Path, list[int]] = {}  # folder -> [locked descriptor, lessons open on it]
 
 
 def _hold(folder: Path) -> None:
     """Lock ``folder`` for this process, or refuse: another process has it open."""
     key = folder.resolve()
     if key in _HELD:
+        _HELD[key][1] += 1
         return
     try:
         fd = os.open(key / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o666)
@@ -66,14 +67,20 @@ def _hold(folder: Path) -> None:
         raise InputError(
             folder, "--data", "is open in another gavagai studio: stop that one first"
         ) from None
-    _HELD[key] = fd
+    _HELD[key] = [fd, 1]
 
 
 def _release(folder: Path) -> None:
-    """Unlock ``folder`` if this process holds it (closing the descriptor drops the lock)."""
-    fd = _HELD.pop(folder.resolve(), None)
-    if fd is not None:
-        os.close(fd)
+    """One lesson fewer open on ``folder``; the last one unlocks it (closing the
+    descriptor drops the lock)."""
+    key = folder.resolve()
+    held = _HELD.get(key)
+    if held is None:
+        return
+    held[1] -= 1
+    if held[1] == 0:
+        del _HELD[key]
+        os.close(held[0])
 
 
 class Lesson:
@@ -88,12 +95,16 @@ class Lesson:
         #: Bumped on every write: a page polls it to see another tab's changes.
         self.revision = 0
         self.records: list[dict] = []
+        self._closed = False
         self._open()
 
     def close(self) -> None:
-        """Let another server open the folder (the server's shutdown calls this)."""
+        """Let another server open the folder once no lesson of this process has it
+        open (the server's shutdown calls this; closing twice is closing once)."""
         with self.lock:
-            _release(self.folder)
+            if not self._closed:
+                self._closed = True
+                _release(self.folder)
 
     # ------------------------------------------------------------------ opening
     def _open(self) -> None:
