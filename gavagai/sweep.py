@@ -186,8 +186,10 @@ def _same(a, b) -> bool:
 
 
 def _read_spec(path: Path) -> str:
+    from gavagai.teacher.spec import spec_text
+
     try:
-        return Path(path).read_bytes().removeprefix(b"\xef\xbb\xbf").decode("utf-8")
+        return spec_text(Path(path).read_bytes())
     except FileNotFoundError:
         raise InputError(path, None, "no such spec file") from None
     except (OSError, UnicodeDecodeError) as exc:

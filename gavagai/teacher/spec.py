@@ -454,13 +454,13 @@ class _Parser:
                 raise self.fail(
                     where, 'empty word; write "none" for a silent teacher, or the word to say'
                 )
-            return Speech(self.word_length(value, where))
+            return Speech(self.spoken_word(value, where))
         if isinstance(value, dict):
             self.keys(value, where, {"text", "voice"}, required=("text",))
             text = self.string(value["text"], f"{where}.text")
             if not text.strip():
                 raise self.fail(f"{where}.text", "empty word")
-            self.word_length(text, f"{where}.text")
+            self.spoken_word(text, f"{where}.text")
             voice = self.name(value.get("voice", "en"), f"{where}.voice")
             from gavagai.teacher.speech import voice_problem
 
@@ -472,7 +472,7 @@ class _Parser:
             where, f'expected a word, {{ text = ..., voice = ... }} or "none", got {_show(value)}'
         )
 
-    def word_length(self, text: str, where: str) -> str:
+    def spoken_word(self, text: str, where: str) -> str:
         """A word to say: at most :data:`MAX_WORD` printable characters, one of them a
         letter or digit (eSpeak NG says nothing for "..." or "?", which failed after
         the teacher had begun)."""
@@ -707,6 +707,12 @@ def _check_triggers_distinct(p: _Parser, tasks: list[Task]) -> None:
 _LINE = re.compile(r"line (\d+)")
 
 
+def spec_text(raw: bytes) -> str:
+    """A spec file's bytes as text: UTF-8, past the byte-order mark Notepad writes
+    (TOML calls it an invalid statement). Raises UnicodeDecodeError."""
+    return raw.removeprefix(b"\xef\xbb\xbf").decode("utf-8")
+
+
 def load_spec(path: str | PathLike) -> ExperimentSpec:
     """Read and check a TOML spec file.
 
@@ -718,9 +724,7 @@ def load_spec(path: str | PathLike) -> ExperimentSpec:
     """
     try:
         with open(path, "rb") as fh:
-            raw = fh.read()
-        # The byte-order mark Notepad writes is no TOML ("Invalid statement").
-        data = tomllib.loads(raw.removeprefix(b"\xef\xbb\xbf").decode("utf-8"))
+            data = tomllib.loads(spec_text(fh.read()))
     except OSError as exc:
         raise InputError(path, None, f"cannot read the spec: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
