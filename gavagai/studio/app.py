@@ -38,7 +38,7 @@ class RequestTooLarge(Exception):
     pass
 
 
-class NotJSON(Exception):
+class WrongType(Exception):
     """A request not declared as the endpoint's type: refused unread. A page of
     another origin can post a form (text/plain, url-encoded, multipart) to a local
     studio without a CORS preflight; any other type needs one, which the studio
@@ -48,11 +48,11 @@ class NotJSON(Exception):
 
 
 def _require_type(request: Request, wanted: str) -> None:
-    """Raise :class:`NotJSON` unless the request's media type is ``wanted`` (or, for
+    """Raise :class:`WrongType` unless the request's media type is ``wanted`` (or, for
     ``"audio/"``, any audio type)."""
     media = request.headers.get("content-type", "").split(";")[0].strip().lower()
     if not (media == wanted or (wanted.endswith("/") and media.startswith(wanted))):
-        raise NotJSON(
+        raise WrongType(
             f"expected {wanted}{'*' if wanted.endswith('/') else ''}, got {media or 'none'}"
         )
 
@@ -280,7 +280,7 @@ async def _with_json(request: Request, fn) -> Response:
         body = await _json(request)
     except RequestTooLarge as exc:
         return _error(exc, 413)
-    except NotJSON as exc:
+    except WrongType as exc:
         return _error(exc, 415)
     except InputError as exc:
         return _error(exc, 400)
@@ -337,7 +337,7 @@ async def recordings(request: Request) -> Response:
     try:
         _require_type(request, "audio/")
         data = await _body(request, teach.LIMITS["max_upload_bytes"])
-    except NotJSON as exc:
+    except WrongType as exc:
         return _error(exc, 415)
     except RequestTooLarge as exc:
         return _error(exc, 413)
@@ -358,7 +358,7 @@ async def delete_demo(request: Request) -> Response:
 async def learn(request: Request) -> Response:
     try:  # no body to read: the type alone keeps another origin's form out
         _require_type(request, "application/json")
-    except NotJSON as exc:
+    except WrongType as exc:
         return _error(exc, 415)
     return JSONResponse(_studio(request).start_learn(), status_code=202)
 
