@@ -967,10 +967,9 @@ def reproductions(
         lines = max(len(_row_label(t).split("\n")) for t in task_order)
         chars = min(max(len(f"task {t}") for t in task_order), _ROW_LABEL_CHARS)
         left = 0.55 + 0.075 * chars + 0.17 * (lines - 1)
-        # At least as wide as the title and the legend under the panels (one test a
-        # task left them cut at both edges); the panels keep their size, centred.
         # Cells of exactly the panel's size, so that the equal aspect shrinks none
-        # (the height once left out the margins and gaps, and narrowed the panels).
+        # (the height once left out the margins and gaps); the figure at least as
+        # wide as the title and legend (one test a task cut them), panels centred.
         (gap_w, gap_h), (right, top, bottom) = (0.35, 0.55), (1.0, 0.9, 0.85)
         natural = left + panel_w * n_cols + gap_w * (n_cols - 1) + right
         width = max(natural, _TEXT_WIDTH_IN)
