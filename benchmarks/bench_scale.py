@@ -2,7 +2,8 @@
 
 Run ``python3 benchmarks/bench_scale.py`` (about 15 minutes on this shared 2-core
 machine), ``--quick`` (N <= 100, under a minute) or ``--sizes 200`` (one size, with
-its reference lines: about a minute); ``--quality`` measures the
+its reference lines: about a minute; ``--repeat 5`` times each reference line's pair
+five times, about four minutes); ``--quality`` measures the
 default grouping's ARI at 4, 10, 40 and 100 demonstrations per task instead.
 
 Data: experiment-1 tasks of ``benchmarks/bench_grouping.py`` (5 tasks, 3 framings,
@@ -17,12 +18,15 @@ seed 0. Each stage runs as the learners run it:
   on the paper measure.
 
 Lines: ``bench="scale"`` per stage and N (``seconds`` wall, ``cpu_seconds``,
-``peak_mib`` from tracemalloc: numpy's allocations, which include the returned
-tensor); ``bench="reference"`` the same for today's implementations
+untraced; ``peak_mib`` from tracemalloc in a second run: numpy's allocations,
+which include the returned tensor); ``bench="reference"`` the times for today's implementations
 (:func:`similarity_tensor_reference`, ``PaperGrouping(implementation="reference")``)
 at N <= 200 with ``speedup`` and ``max_abs_diff`` against the new ones (one
 thread); ``bench="reference_all_cores"`` the similarity's speed-up with both on
-every core, as a run uses them (the reference's own default);
+every core, as a run uses them (the reference's own default). For the similarity
+each new implementation and its reference run back to back ``--repeat`` times:
+``seconds`` and ``reference_seconds`` are medians, ``speedup`` the median of the
+pairs' ratios (``speedup_runs``);
 ``bench="growth"`` the exponent ``b`` of ``cpu_seconds ~ N^b`` fitted on the three
 largest N; ``bench="memory"`` the tensor at N = 5000 in float64 (``8 F N^2`` bytes)
 and in float32 (``4 F N^2``, as the default learner stores it) and the similarity's
@@ -82,14 +86,27 @@ def emit(record: dict) -> None:
 
 
 def measure(fn):
-    """Run ``fn`` once; return its result, wall and CPU seconds and tracemalloc peak (MiB)."""
-    tracemalloc.start()
+    """Run ``fn`` once; return its result, wall and CPU seconds.
+
+    Untraced: tracemalloc's hook on every allocation slowed the k-d tree reference
+    (many small Python objects) by about 16 % and the kernel by under 4 % (N = 200,
+    one thread, this machine), which flattered the speed-up. :func:`traced_peak`
+    measures memory in a run of its own.
+    """
     c0, t0 = time.process_time(), time.perf_counter()
     out = fn()
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
-    peak = tracemalloc.get_traced_memory()[1] / 2**20
-    tracemalloc.stop()
-    return out, round(seconds, 3), round(cpu, 3), round(peak, 1)
+    return out, round(seconds, 3), round(cpu, 3)
+
+
+def traced_peak(fn) -> float:
+    """tracemalloc peak (MiB) of one more run of ``fn``: numpy's allocations."""
+    tracemalloc.start()
+    try:
+        fn()
+        return round(tracemalloc.get_traced_memory()[1] / 2**20, 1)
+    finally:
+        tracemalloc.stop()
 
 
 def similarity(states, velocities, setting: str, reference: bool = False, workers: int = 1):
@@ -98,12 +115,42 @@ def similarity(states, velocities, setting: str, reference: bool = False, worker
     return fn(states, velocities, sym, max_gap=gap, workers=workers)
 
 
-def all_cores(states, velocities, setting: str, n: int) -> None:
+def paired(new, ref, repeat: int) -> tuple:
+    """Time ``new`` then ``ref``, ``repeat`` times: ``ref``'s result and each pair's
+    ``(wall, cpu, ref wall, ref cpu)``. A pair runs back to back, so that a change
+    in the machine's load (it is shared) falls on both of its halves."""
+    runs, out = [], None
+    for _ in range(repeat):
+        _, s, c = measure(new)
+        out, rs, rc = measure(ref)
+        runs.append((s, c, rs, rc))
+    return out, runs
+
+
+def ratios(runs: list) -> dict:
+    """Median times and speed-ups of :func:`paired`'s runs (each ratio within one pair)."""
+    med = np.median(np.array(runs), axis=0)
+    wall = [r[2] / r[0] for r in runs]
+    cpu = [r[3] / r[1] for r in runs]
+    return {
+        "seconds": round(float(med[0]), 3),
+        "reference_seconds": round(float(med[2]), 3),
+        "reference_cpu_seconds": round(float(med[3]), 3),
+        "speedup": round(float(np.median(wall)), 2),
+        "speedup_cpu": round(float(np.median(cpu)), 2),
+        "speedup_runs": [round(x, 2) for x in wall],
+    }
+
+
+def all_cores(states, velocities, setting: str, n: int, repeat: int) -> None:
     """Both implementations on every core, as the learner runs them (``workers=-1``;
     the k-d tree reference's default was -1 too, its queries spread over the cores):
     the speed-up a run sees, beside the one-thread line of the same run."""
-    _, s, c, _ = measure(lambda: similarity(states, velocities, setting, workers=-1))
-    _, rs, rc, _ = measure(lambda: similarity(states, velocities, setting, True, workers=-1))
+    _, runs = paired(
+        lambda: similarity(states, velocities, setting, workers=-1),
+        lambda: similarity(states, velocities, setting, True, workers=-1),
+        repeat,
+    )
     emit(
         {
             "bench": "reference_all_cores",
@@ -111,10 +158,7 @@ def all_cores(states, velocities, setting: str, n: int) -> None:
             "setting": setting,
             "N": n,
             "cores": os.cpu_count(),
-            "seconds": s,
-            "reference_seconds": rs,
-            "speedup": round(rs / s, 2),
-            "speedup_cpu": round(rc / c, 2),
+            **ratios(runs),
         }
     )
 
@@ -126,10 +170,11 @@ def grouping(delta, setting: str, reference: bool = False):
     return PaperGrouping(random_state=0, implementation=impl).fit(delta)
 
 
-def run_size(n: int, ref_up_to: int, rows: list) -> None:
+def run_size(n: int, ref_up_to: int, rows: list, repeat: int = 1) -> None:
     states, velocities, labels, _ = experiment1(0, per_task=n // 5)
     for setting in SETTINGS:
-        delta, s, c, p = measure(lambda st=setting: similarity(states, velocities, st))
+        delta, s, c = measure(lambda st=setting: similarity(states, velocities, st))
+        p = traced_peak(lambda st=setting: similarity(states, velocities, st))
         rows.append(("similarity", setting, n, c, p))
         emit(
             {
@@ -143,7 +188,8 @@ def run_size(n: int, ref_up_to: int, rows: list) -> None:
                 "peak_mib": p,
             }
         )
-        est, gs, gc, gp = measure(lambda d=delta, st=setting: grouping(d, st))
+        est, gs, gc = measure(lambda d=delta, st=setting: grouping(d, st))
+        gp = traced_peak(lambda d=delta, st=setting: grouping(d, st))
         rows.append(("grouping", setting, n, gc, gp))
         emit(
             {
@@ -161,24 +207,24 @@ def run_size(n: int, ref_up_to: int, rows: list) -> None:
         )
         if n > ref_up_to:
             continue
-        ref, rs, rc, rp = measure(lambda st=setting: similarity(states, velocities, st, True))
+        ref, runs = paired(
+            lambda st=setting: similarity(states, velocities, st),
+            lambda st=setting: similarity(states, velocities, st, True),
+            repeat,
+        )
         emit(
             {
                 "bench": "reference",
                 "stage": "similarity",
                 "setting": setting,
                 "N": n,
-                "seconds": rs,
-                "cpu_seconds": rc,
-                "peak_mib": rp,
-                "speedup": round(rs / s, 2),
-                "speedup_cpu": round(rc / c, 2),
+                **ratios(runs),
                 "max_abs_diff": float(np.max(np.abs(ref - delta))),
             }
         )
-        all_cores(states, velocities, setting, n)
+        all_cores(states, velocities, setting, n, repeat)
         if setting == "paper":
-            rest, rs, rc, rp = measure(lambda d=delta: grouping(d, "paper", True))
+            rest, rs, rc = measure(lambda d=delta: grouping(d, "paper", True))
             emit(
                 {
                     "bench": "reference",
@@ -335,6 +381,12 @@ def main() -> None:
     parser.add_argument(
         "--sizes", help="these N only, comma-separated (references at N <= 200): --sizes 200"
     )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="time each reference and its new implementation this many times, back to back",
+    )
     parser.add_argument("--quality", action="store_true", help="ARI against demos per task")
     parser.add_argument("--run", action="store_true", help="a whole run, N = 1000, both learners")
     parser.add_argument(
@@ -347,6 +399,8 @@ def main() -> None:
         "--seed", type=int, default=5, help="--run's spec seed (5: development; 1000: reporting)"
     )
     args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error(f"--repeat: must be at least 1, got {args.repeat}")
     if args.run:
         return whole_run(args.seed)
     if args.quality_runs:
@@ -363,7 +417,7 @@ def main() -> None:
             sizes, ref_up_to = tuple(int(n) for n in args.sizes.split(",")), 200
         rows: list = []
         for n in sizes:
-            run_size(n, ref_up_to, rows)
+            run_size(n, ref_up_to, rows, args.repeat)
         growth(rows, len(s))
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10
     emit({"bench": "rss", "peak_resident_mib": round(rss, 1)})
