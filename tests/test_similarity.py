@@ -298,6 +298,21 @@ def test_exact_ties_go_to_the_earliest_point():
     assert delta[0, 0, 1] == 0.0
 
 
+def test_exact_ties_go_to_the_earliest_point_across_chunks():
+    """The kernel scans the chunk nearer by its box first (the second chunk of eight
+    points here, whose box holds the query point); its point at distance 1 moves
+    against t (pi), and the earlier chunk's point at the same distance with t (0)."""
+    first = np.array([[-1.0 - i, 0.0] for i in range(8)])
+    second = np.array([[1.0, 0.0], [-0.2, 1.2]] + [[2.0 + i, 0.0] for i in range(6)])
+    k_states = np.vstack([first, second])
+    k_vel = np.tile([1.0, 0.0], (16, 1))
+    k_vel[0], k_vel[8] = [0.0, 1.0], [0.0, -1.0]
+    assert np.linalg.norm(second, axis=1).min() == 1.0
+    t = (np.zeros((1, 2)), np.array([[0.0, 1.0]]))
+    delta = similarity_tensor([[t[0], k_states]], [[t[1], k_vel]], "min")
+    assert delta[0, 0, 1] == 0.0
+
+
 @pytest.mark.parametrize("sym", ["min", "max"])
 def test_float32_storage_is_the_float64_tensor_rounded_once(sym):
     """The default learner stores the tensor in float32 (half the memory): each framing

@@ -9,16 +9,22 @@ side). For a query chunk, an upper bound on every one of its points' nearest
 distance (the farthest corner of the chunk's box from the nearest point of the
 previous query point, or the best box-to-box far distance for the first chunk)
 leaves a short list of candidate chunks of ``k``, sorted by their box-to-box
-lower bound. Each query point starts from the previous point's nearest point,
-scans the candidates in that order and stops when the lower bound exceeds the
-best distance so far. Measured on the synthetic experiment-1 data at N = 200
-(170 moving points per demonstration, 3 framings): per query point 4-5 point-box
-tests and 10-11 point distances with the default measure (``max``, gap 0.5),
-5-8 tests and 16-28 distances with the paper's (``min``, no gap: far points have
-many chunks at about the same distance). Chunk sizes 4/8/16/32 (query) by 4/8/16
-(searched) were measured and 16/8 stayed the fastest; a branch-free scan, a test
-of the next point after the previous nearest, and capsule (segment plus radius)
-bounds in place of boxes were each 4-30 % slower.
+lower bound. The chunk's points start from the previous chunk's last nearest
+point; then every candidate chunk is compared with all 16 query points at once
+(8 x 16 distances, no branch, vectorised) until the next chunk's lower bound
+exceeds the farthest of the 16 nearest distances so far.
+
+That dense scan replaced (twentieth session) a point-by-point one that tested each
+candidate chunk's box against the point and stopped at the point's own bound:
+per query point 3 point-box tests and 8 distances (counted), fewer than the dense
+scan computes, but a data-dependent branch at each of them, and numba's
+negative-index check kept LLVM from vectorising it. Measured on the synthetic experiment-1 data
+at N = 200 (``/tmp`` A/B in one process, one thread, same bits): the default
+measure 0.91 -> 0.56 s, the paper's 2.28 -> 1.31 s. Chunk sizes 8/16/32 (query)
+by 4/8/16 (searched) were measured again: 16/8 and 16/16 the fastest, 16/8 kept.
+Earlier, for the point-by-point scan, a branch-free scan per point, a test of the
+next point after the previous nearest, capsule (segment plus radius) bounds and
+a second level of boxes on the searched side were each slower or no faster.
 
 The kernel reads the coordinates as a tuple of 1-D arrays, one per axis: the
 tuple's length is part of its type, so numba compiles one kernel per state
@@ -74,15 +80,6 @@ def _chunk_boxes(points, starts, chunk):
 
 
 @nb.njit(cache=True, inline="always")
-def _dist2(P, p, q):
-    d2 = 0.0
-    for x in range(len(P)):
-        diff = P[x][p] - P[x][q]
-        d2 += diff * diff
-    return d2
-
-
-@nb.njit(cache=True, inline="always")
 def _chunk_bound(a, prev, b0, b1, P, qlo, qhi, lo, hi, bound):
     """Upper bound on the squared nearest distance of every point in query chunk ``a``."""
     ub = bound
@@ -124,70 +121,95 @@ def _candidates(a, b0, b1, ub, qlo, qhi, lo, hi, order, lower, d):
 
 
 @nb.njit(cache=True, inline="always")
-def _nearest(p, prev, ub, nc, order, lower, P, cstart, lo, hi):
-    """Index and squared distance of the nearest point to ``p`` within ``ub`` (-1 if none).
+def _scan_chunk(P, p0, m, q0, q1, best, idx):
+    """Update the nearest point so far (``best``: squared distance, ``idx``: index) of
+    each query point ``p0 .. p0 + m - 1`` with the points ``q0 .. q1 - 1``.
 
-    Of several points at exactly the same distance the earliest is taken (a brute-force
-    ``argmin``); scipy's k-d tree gives no such guarantee, so the reference may take
-    another one on constructed data with exact ties.
+    Every pair is compared, without a branch: of several points at exactly the same
+    distance the earliest is kept (a brute-force ``argmin``, whatever the order in
+    which chunks are scanned; scipy's k-d tree gives no such guarantee, so the
+    reference may take another one on constructed data with exact ties). Unsigned
+    indices let numba drop its negative-index wraparound, and LLVM then vectorises
+    the loop over the query points.
     """
-    best = ub
-    idx = -1
-    if prev >= 0:
-        d2 = _dist2(P, p, prev)
-        if d2 <= best:
-            best = d2
-            idx = prev
-    for c in range(nc):
-        if lower[c] > best:
-            break
-        b = order[c]
-        pl = 0.0
-        for x in range(len(P)):
-            g = max(lo[b, x] - P[x][p], P[x][p] - hi[b, x], 0.0)
-            pl += g * g
-        if pl > best:
-            continue
-        for q in range(cstart[b], cstart[b + 1]):
-            d2 = _dist2(P, p, q)
-            # Exact ties go to the earliest point, whatever the scanning order.
-            if d2 < best or (d2 == best and (idx < 0 or q < idx)):
-                best = d2
-                idx = q
-    return idx, best
+    for q in range(q0, q1):
+        for i in range(m):
+            j = nb.uint64(p0 + i)
+            u = nb.uint64(i)
+            d2 = 0.0
+            for x in range(len(P)):
+                diff = P[x][j] - P[x][q]
+                d2 += diff * diff
+            bi = best[u]
+            ii = idx[u]
+            take = (d2 < bi) | ((d2 == bi) & ((ii < 0) | (q < ii)))
+            best[u] = d2 if take else bi
+            idx[u] = q if take else ii
 
 
 @nb.njit(cache=True, inline="always")
-def _one_way(t, k, P, heading, query, search, gap, chance, order, lower, stop):
+def _worst(best, m):
+    w = best[0]
+    for i in range(1, m):
+        w = max(w, best[i])
+    return w
+
+
+@nb.njit(cache=True, inline="always")
+def _chunk_nearest(a, prev, k, P, query, search, bound, work):
+    """Nearest point of ``k`` within ``bound`` of each point of query chunk ``a``: its
+    squared distance in ``best[:m]`` and index in ``idx[:m]`` (-1: none), with
+    ``work = (order, lower, best, idx)``; returns ``m``."""
+    _, qcstart, qlo, qhi = query
+    first, cstart, lo, hi = search
+    order, lower, best, idx = work
+    ub = _chunk_bound(a, prev, first[k], first[k + 1], P, qlo, qhi, lo, hi, bound)
+    nc = _candidates(a, first[k], first[k + 1], ub, qlo, qhi, lo, hi, order, lower, len(P))
+    p0 = qcstart[a]
+    m = qcstart[a + 1] - p0
+    for i in range(m):
+        best[i] = ub
+        idx[i] = -1
+    if prev >= 0:  # a tight start: the previous chunk's last nearest point
+        _scan_chunk(P, p0, m, prev, prev + 1, best, idx)
+    worst = _worst(best, m)
+    for c in range(nc):
+        if lower[c] > worst:  # sorted: no later chunk can hold a nearer point either
+            break
+        b = order[c]
+        _scan_chunk(P, p0, m, cstart[b], cstart[b + 1], best, idx)
+        worst = _worst(best, m)
+    return m
+
+
+@nb.njit(cache=True, inline="always")
+def _one_way(t, k, P, heading, query, search, gap, chance, work, stop):
     """Sum of squared angles over the points of ``t`` against their nearest points in ``k``.
 
     Returns early, with a partial sum above ``stop``, once the sum exceeds ``stop``:
     the terms are non-negative, so the full sum would be larger still.
     """
-    qfirst, qcstart, qlo, qhi = query
-    first, cstart, lo, hi = search
+    qfirst, qcstart = query[0], query[1]
+    best, idx = work[2], work[3]
     bound = (gap * (1.0 + 1e-9)) ** 2 if gap > 0 else np.inf
     total = 0.0
     prev = -1
     for a in range(qfirst[t], qfirst[t + 1]):
         if total > stop:
             return total
-        ub = _chunk_bound(a, prev, first[k], first[k + 1], P, qlo, qhi, lo, hi, bound)
-        nc = _candidates(a, first[k], first[k + 1], ub, qlo, qhi, lo, hi, order, lower, len(P))
-        for p in range(qcstart[a], qcstart[a + 1]):
-            idx = -1
-            best = np.inf
-            if nc > 0:
-                idx, best = _nearest(p, prev, ub, nc, order, lower, P, cstart, lo, hi)
-            prev = idx
+        m = _chunk_nearest(a, prev, k, P, query, search, bound, work)
+        p0 = qcstart[a]
+        for i in range(m):
+            j = idx[i]
             # max_gap: the 1e-9 slack above only widens the search; the test is exact.
-            if idx < 0 or (gap > 0 and math.sqrt(best) > gap):
+            if j < 0 or (gap > 0 and math.sqrt(best[i]) > gap):
                 total += chance
             else:
-                angle = abs(heading[p] - heading[idx])
+                angle = abs(heading[p0 + i] - heading[j])
                 if angle > math.pi:
                     angle = 2.0 * math.pi - angle
                 total += angle * angle
+        prev = idx[m - 1]
     return total
 
 
@@ -229,6 +251,9 @@ def _directed_kernel(points, P, heading, starts, gap, chance, out, use_min):
     for t in nb.prange(n):
         order = np.empty(width, np.int64)
         lower = np.empty(width)
+        best = np.empty(QUERY_CHUNK)
+        idx = np.empty(QUERY_CHUNK, np.int64)
+        work = (order, lower, best, idx)
         out[t, t] = 0.0
         for j in range(1, n // 2 + 1):
             if 2 * j == n and t >= j:
@@ -241,11 +266,11 @@ def _directed_kernel(points, P, heading, starts, gap, chance, out, use_min):
                 out[t, k] = chance
                 out[k, t] = chance
                 continue
-            s = _one_way(t, k, P, heading, query, search, gap, chance, order, lower, np.inf)
+            s = _one_way(t, k, P, heading, query, search, gap, chance, work, np.inf)
             out[t, k] = s / nt
             # With min symmetrisation D_{k;t} only matters if it is below D_{t;k}.
             stop = out[t, k] * nk if use_min else np.inf
-            s = _one_way(k, t, P, heading, query, search, gap, chance, order, lower, stop)
+            s = _one_way(k, t, P, heading, query, search, gap, chance, work, stop)
             out[k, t] = s / nk
 
 
