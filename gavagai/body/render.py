@@ -127,8 +127,11 @@ def iter_frames(
     or closed.
     """
     model = mujoco.MjModel.from_xml_string(model_xml())
-    model.vis.global_.offwidth = max(model.vis.global_.offwidth, settings.width)
-    model.vis.global_.offheight = max(model.vis.global_.offheight, settings.height)
+    # The off-screen buffer exactly the frame's size: the model's 1280 x 1280 made
+    # every 480 x 480 frame cost 9.8 ms instead of 7.6 (software GL resolves and
+    # reads the whole multisampled buffer), with the same pixels.
+    model.vis.global_.offwidth = settings.width
+    model.vis.global_.offheight = settings.height
     data = mujoco.MjData(model)
     renderer = _make_renderer(model, settings.height, settings.width)
     step = 0.004  # metres between trail points: smooth at 480 px, few geoms
