@@ -103,6 +103,39 @@ def test_grouped_demonstrations_size_follows_rows_and_columns(tmp_path, demo_dat
     assert img.shape[0] - other.shape[0] == pytest.approx(F._PANEL_IN * DPI, abs=2)
 
 
+def test_the_collector_is_paused_while_a_figure_draws_and_restored_after(
+    tmp_path, demo_data, monkeypatch
+):
+    """Same bytes with the collector paused; its state is restored and the
+    figure's cycles are freed after it (no figure objects left behind)."""
+    import gc
+    import weakref
+
+    seen, figs = [], []
+    save = F._save
+
+    def spy(fig, path, dpi):
+        seen.append(gc.isenabled())
+        figs.append(weakref.ref(fig))
+        return save(fig, path, dpi)
+
+    monkeypatch.setattr(F, "_save", spy)
+    a = _grouped(tmp_path, demo_data, "a.png").read_bytes()
+    assert seen == [False] and gc.isenabled()
+    assert figs[0]() is None  # freed by the collection after the figure
+    gc.disable()
+    try:
+        b = _grouped(tmp_path, demo_data, "b.png").read_bytes()
+        assert not gc.isenabled()  # a caller's own pause is left as it was
+    finally:
+        gc.enable()
+    plain = F.grouped_demonstrations.__wrapped__.__wrapped__  # neither deferred nor paused
+    kw = {k: demo_data[k] for k in ("framed", "labels", "group_framings", "group_names")}
+    kw |= {k: demo_data[k] for k in ("objects", "speech", "starts")}
+    c = plain(tmp_path / "c.png", **kw, dpi=DPI).read_bytes()
+    assert a == b == c
+
+
 def test_grouped_demonstrations_draws_only_the_largest_groups(tmp_path, demo_data):
     """max_groups=2 of groups 0-2 (2, 2 and 1 members): groups 0 and 1 and the
     ungrouped row are drawn, group 2's colour nowhere, and the figure is one row

@@ -28,8 +28,10 @@ from the robot) unless a panel says it shows another framing.
 
 from __future__ import annotations
 
+import functools
+import gc
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -230,6 +232,34 @@ def _style():
     return matplotlib.style.context(["default", _STYLE])
 
 
+def _collector_paused(fn: Callable) -> Callable:
+    """Draw ``fn``'s figure with Python's cyclic garbage collector paused.
+
+    A figure makes tens of thousands of matplotlib objects, enough to start many
+    collections, and each older-generation collection scans every object the
+    process holds (about 280,000 in a process holding exp2_beyond's run: its
+    data, scikit-learn, matplotlib), none of which the figure frees. Paused,
+    exp2_beyond's twelve figures drew on two workers in a median 3.81 s against
+    4.38 s (0.87; fifteen draws of each, alternating; docs/results.md,
+    twenty-first session). What the figure left in cycles is freed when it
+    returns, by one collection of the youngest generation, which holds only what
+    was made meanwhile. The bytes are the same.
+    """
+
+    @functools.wraps(fn)
+    def paused(*args, **kwargs):
+        if not gc.isenabled():  # the caller's own pause: leave it as it is
+            return fn(*args, **kwargs)
+        gc.disable()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            gc.enable()
+            gc.collect(0)
+
+    return paused
+
+
 def _array(x, source: str, field: str, ndim: int, cols: int | None = None) -> np.ndarray:
     try:
         a = np.asarray(x, dtype=float)
@@ -335,6 +365,7 @@ def _context_limits(data: np.ndarray) -> list[tuple[float, float]]:
 
 # ------------------------------------------------------------------ figure 5 / 7
 @deferrable
+@_collector_paused
 def grouped_demonstrations(  # noqa: PLR0913 (keyword-only panels)
     path: str | os.PathLike,
     *,
@@ -656,6 +687,7 @@ def _membership_axes(ax, m: np.ndarray, order: np.ndarray) -> None:
 
 
 @deferrable
+@_collector_paused
 def membership_matrix(
     path: str | os.PathLike,
     memberships: np.ndarray,
@@ -718,6 +750,7 @@ def membership_matrix(
 
 # ------------------------------------------------------------------ distances
 @deferrable
+@_collector_paused
 def affinity_matrix(
     path: str | os.PathLike,
     delta: np.ndarray,
@@ -917,6 +950,7 @@ def _reproduction_panel(ax, r: dict, time_cmap, time_norm) -> None:
 
 
 @deferrable
+@_collector_paused
 def reproductions(
     path: str | os.PathLike,
     runs: Sequence[Mapping],
@@ -1138,6 +1172,7 @@ def _projection(path, data, labels, title, what: str, dpi: float) -> Path:
 
 
 @deferrable
+@_collector_paused
 def speech_projection(
     path: str | os.PathLike,
     speech: np.ndarray,
@@ -1154,6 +1189,7 @@ def speech_projection(
 
 
 @deferrable
+@_collector_paused
 def gesture_projection(
     path: str | os.PathLike,
     gestures: np.ndarray,
@@ -1213,6 +1249,7 @@ def _channel_axes(ax, name: str, eta: float, cats: list[str], colours, rotated, 
 
 
 @deferrable
+@_collector_paused
 def context_channels(
     path: str | os.PathLike,
     contexts: np.ndarray,
