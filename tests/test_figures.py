@@ -122,13 +122,22 @@ def test_the_collector_is_paused_while_a_figure_draws_and_restored_after(
     monkeypatch.setattr(F, "_save", spy)
     a = _grouped(tmp_path, demo_data, "a.png").read_bytes()
     assert seen == [False] and gc.isenabled()
-    assert figs[0]() is None  # freed by the collection after the figure
+    assert figs[0]() is None  # its cycles were collected when it returned
     gc.disable()
     try:
         b = _grouped(tmp_path, demo_data, "b.png").read_bytes()
         assert not gc.isenabled()  # a caller's own pause is left as it was
     finally:
         gc.enable()
+
+    def fails(fig, path, dpi):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(F, "_save", fails)
+    with pytest.raises(RuntimeError, match="disk full"):
+        _grouped(tmp_path, demo_data, "d.png")
+    assert gc.isenabled()  # restored on an error too
+    monkeypatch.setattr(F, "_save", save)
     plain = F.grouped_demonstrations.__wrapped__.__wrapped__  # neither deferred nor paused
     kw = {k: demo_data[k] for k in ("framed", "labels", "group_framings", "group_names")}
     kw |= {k: demo_data[k] for k in ("objects", "speech", "starts")}

@@ -236,22 +236,26 @@ def _collector_paused(fn: Callable) -> Callable:
     """Draw ``fn``'s figure with Python's cyclic garbage collector paused.
 
     A figure makes tens of thousands of matplotlib objects, enough to start many
-    collections, and each older-generation collection scans every object the
-    process holds (about 280,000 in a process holding exp2_beyond's run: its
+    collections, and each full (oldest-generation) collection scans every object
+    the process holds (about 280,000 in a process holding exp2_beyond's run: its
     data, scikit-learn, matplotlib), none of which the figure frees. Paused,
     exp2_beyond's twelve figures drew on two workers in a median 3.81 s against
-    4.38 s (0.87; fifteen draws of each, alternating; docs/results.md,
-    twenty-first session). What the figure left in cycles is freed when it
-    returns, by one collection of the youngest generation, which holds only what
-    was made meanwhile. The bytes are the same.
+    4.38 s (0.87; fifteen draws of each, alternating); at N = 1000, whose figures
+    are mostly arrays, no gain was visible (docs/results.md, twenty-first
+    session). When the function returns, one collection of the youngest
+    generation, which holds only what was made meanwhile, frees what the figure
+    left in cycles (the collector, on again, would start one at the next
+    allocation anyway; this makes it happen here, and only of that generation).
+    After an error the traceback holds the figure until a later collection. The
+    bytes are the same.
     """
 
     @functools.wraps(fn)
     def paused(*args, **kwargs):
         if not gc.isenabled():  # the caller's own pause: leave it as it is
             return fn(*args, **kwargs)
-        gc.disable()
         try:
+            gc.disable()  # inside the try: an interrupt right after it still re-enables
             return fn(*args, **kwargs)
         finally:
             gc.enable()
